@@ -1,0 +1,149 @@
+"""Bed surface of a Landlab raster grid, sampled at arbitrary points (particles).
+
+:class:`BedSurface` reads ``topographic__elevation`` and the node status of a
+:class:`~landlab.RasterModelGrid`, precomputes nodal gradients and Hessians
+(central differences) and interpolates them bilinearly to points with the numba
+kernels of :mod:`landlab_geoflow.kernels.terrain`.
+
+Examples
+--------
+>>> import numpy as np
+>>> from landlab import RasterModelGrid
+>>> grid = RasterModelGrid((5, 6), xy_spacing=2.0)
+>>> z = grid.add_field("topographic__elevation", 0.5 * grid.x_of_node, at="node")
+>>> bed = BedSurface(grid)
+>>> s = bed.sample(np.array([3.3, 50.0]), np.array([4.1, 1.0]))
+>>> s.elevation.round(6).tolist(), s.flag.tolist()
+([1.65, 5.0], [0, 1])
+>>> s.gradient_x.tolist()
+[0.5, 0.5]
+>>> float(s.gravity_factor[0])  # cos^2 of the slope angle
+0.8
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from landlab import NodeStatus, RasterModelGrid
+
+from .kernels.terrain import (
+    FLAG_CLOSED,
+    FLAG_OK,
+    FLAG_OUTSIDE,
+    bed_normal_and_gravity,
+    nodal_bed_derivatives,
+    sample_bed,
+)
+
+__all__ = ["BedSurface", "BedSample", "FLAG_OK", "FLAG_OUTSIDE", "FLAG_CLOSED"]
+
+
+class BedSample(NamedTuple):
+    """Bed data at a set of points (one entry per point)."""
+
+    elevation: np.ndarray
+    gradient_x: np.ndarray
+    gradient_y: np.ndarray
+    hessian_xx: np.ndarray
+    hessian_xy: np.ndarray
+    hessian_yy: np.ndarray
+    normal: np.ndarray  # (n, 3) upward unit normal
+    gravity_factor: np.ndarray  # g_eff / g
+    flag: np.ndarray  # int8: 0 ok, 1 outside the grid, 2 over a closed node
+
+
+class BedSurface:
+    """Nodal bed geometry of a raster grid and its bilinear interpolation to points.
+
+    Parameters
+    ----------
+    grid : RasterModelGrid
+        Grid with ``topographic__elevation`` at nodes. CLOSED nodes are walls:
+        their elevation is never read.
+    elevation : str
+        Name of the elevation field.
+    """
+
+    def __init__(self, grid: RasterModelGrid, elevation: str = "topographic__elevation"):
+        if not isinstance(grid, RasterModelGrid):
+            raise ValueError("BedSurface needs a RasterModelGrid")
+        if elevation not in grid.at_node:
+            raise ValueError(f"grid has no node field {elevation!r}")
+        self._grid = grid
+        self._name = elevation
+        self.refresh()
+
+    def refresh(self) -> None:
+        """Recompute the nodal derivatives (after the elevation or node status changed)."""
+        g = self._grid
+        shape = g.shape
+        self.x0 = float(g.x_of_node[0])
+        self.y0 = float(g.y_of_node[0])
+        self.dx = float(g.dx)
+        self.dy = float(g.dy)
+        self.closed = np.ascontiguousarray((g.status_at_node == NodeStatus.CLOSED).reshape(shape))
+        z = np.array(g.at_node[self._name], dtype=np.float64).reshape(shape)
+        z[self.closed] = 0.0
+        if not np.all(np.isfinite(z)):
+            raise ValueError(
+                f"{self._name} has non-finite values at open nodes; close them"
+                " (grid.set_nodata_nodes_to_closed) or fill them"
+            )
+        self.z = np.ascontiguousarray(z)
+        self.zx, self.zy, self.zxx, self.zxy, self.zyy = nodal_bed_derivatives(
+            self.z, self.closed, self.dx, self.dy
+        )
+        self._bc_code = g.bc_set_code
+
+    def nodal_gradient(self) -> tuple[np.ndarray, np.ndarray]:
+        """Nodal (dz/dx, dz/dy) as flat node arrays."""
+        return self.zx.reshape(-1), self.zy.reshape(-1)
+
+    def sample(self, x, y, u=None, v=None, gravity: float = 1.0) -> BedSample:
+        """Bed data at points ``(x, y)``.
+
+        Parameters
+        ----------
+        x, y : array_like
+            Point coordinates.
+        u, v : array_like, optional
+            Horizontal velocity, for the curvature term of the bed-normal
+            gravity; default zero.
+        gravity : float
+            ``g`` used in ``gravity_factor = g_eff / g`` with the curvature term
+            (irrelevant without velocities).
+        """
+        x = np.ascontiguousarray(x, dtype=np.float64)
+        y = np.ascontiguousarray(y, dtype=np.float64)
+        if x.shape != y.shape or x.ndim != 1:
+            raise ValueError("x and y must be 1-D arrays of equal length")
+        if self._grid.bc_set_code != self._bc_code:
+            self.refresh()
+        out, flag = sample_bed(
+            x, y, self.x0, self.y0, self.dx, self.dy,
+            self.z, self.zx, self.zy, self.zxx, self.zxy, self.zyy, self.closed,
+        )  # fmt: skip
+        zeros = np.zeros_like(x)
+        u = zeros if u is None else np.ascontiguousarray(u, dtype=np.float64)
+        v = zeros if v is None else np.ascontiguousarray(v, dtype=np.float64)
+        nx, ny, nz, geff = bed_normal_and_gravity(
+            out[:, 1].copy(), out[:, 2].copy(), out[:, 3].copy(), out[:, 4].copy(),
+            out[:, 5].copy(), u, v, float(gravity),
+        )  # fmt: skip
+        return BedSample(
+            out[:, 0].copy(),
+            out[:, 1].copy(),
+            out[:, 2].copy(),
+            out[:, 3].copy(),
+            out[:, 4].copy(),
+            out[:, 5].copy(),
+            np.column_stack((nx, ny, nz)),
+            geff / float(gravity),
+            flag,
+        )
+
+    def flags(self, x, y) -> np.ndarray:
+        """Sampling flag only (0 ok, 1 outside, 2 over a closed node)."""
+        return self.sample(x, y).flag

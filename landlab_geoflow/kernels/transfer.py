@@ -1,0 +1,168 @@
+"""Conservative particle <-> node transfer by bilinear (cloud-in-cell) weights.
+
+Each particle's quantity is shared among the four nodes of the raster cell it
+lies in, with the bilinear weights of :func:`~landlab_geoflow.kernels.terrain.bilinear_weights`
+(closed nodes get no share; the others are renormalised). The weights of one
+particle sum to one, so the node totals reproduce the particle total to
+round-off. The same weights, read the other way round, distribute node volumes
+onto a particle lattice when particles are seeded.
+"""
+
+import numpy as np
+from numba import njit
+
+from .terrain import FLAG_OUTSIDE, bilinear_weights
+
+
+@njit(cache=True)
+def scatter_to_nodes(px, py, q, x0, y0, dx, dy, closed, out):
+    """Add ``q[k]`` of each particle to the nodes around it (in place).
+
+    Parameters
+    ----------
+    px, py, q : ndarray of float64, shape (n,)
+        Particle positions and the extensive quantity to transfer (a volume, or
+        volume times a property).
+    x0, y0, dx, dy : float
+        Grid origin and spacings.
+    closed : ndarray of bool, shape (nrows, ncols)
+    out : ndarray of float64, shape (nrows, ncols)
+        Accumulator (node totals, same units as q).
+
+    Returns
+    -------
+    int
+        Number of particles that could not be placed (outside the grid, or with
+        all four nodes closed); their quantity is not added.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> out = np.zeros((3, 3))
+    >>> lost = scatter_to_nodes(np.array([0.5]), np.array([1.0]), np.array([2.0]),
+    ...                         0.0, 0.0, 1.0, 1.0, np.zeros((3, 3), bool), out)
+    >>> lost, out[1, :2].tolist(), out.sum()
+    (0, [1.0, 1.0], 2.0)
+    """
+    ny, nx = closed.shape
+    lost = 0
+    for k in range(px.shape[0]):
+        j, i, w00, w10, w01, w11, flag = bilinear_weights(
+            px[k], py[k], x0, y0, dx, dy, ny, nx, closed
+        )
+        s = w00 + w10 + w01 + w11
+        if flag == FLAG_OUTSIDE or s == 0.0:
+            lost += 1
+            continue
+        i1 = min(i + 1, nx - 1)
+        j1 = min(j + 1, ny - 1)
+        out[j, i] += w00 * q[k]
+        out[j, i1] += w10 * q[k]
+        out[j1, i] += w01 * q[k]
+        out[j1, i1] += w11 * q[k]
+    return lost
+
+
+@njit(cache=True)
+def _tent(qv, px, py, hx, hy, lx0, ly0, dp, lattice_ok, out, write):
+    ly, lx = lattice_ok.shape
+    a0 = max(int(np.ceil((px - hx - lx0) / dp - 1e-9)), 0)
+    a1 = min(int(np.floor((px + hx - lx0) / dp + 1e-9)), lx - 1)
+    b0 = max(int(np.ceil((py - hy - ly0) / dp - 1e-9)), 0)
+    b1 = min(int(np.floor((py + hy - ly0) / dp + 1e-9)), ly - 1)
+    s = 0.0
+    for b in range(b0, b1 + 1):
+        ty = abs(ly0 + b * dp - py) / hy
+        wy = 1.0 - (0.0 if ty < 1e-9 else ty)
+        if wy <= 1e-12:
+            continue
+        for a in range(a0, a1 + 1):
+            if not lattice_ok[b, a]:
+                continue
+            tx = abs(lx0 + a * dp - px) / hx
+            wx = 1.0 - (0.0 if tx < 1e-9 else tx)
+            if wx > 1e-12:
+                s += wx * wy
+    if s <= 0.0 or not write:
+        return s
+    for b in range(b0, b1 + 1):
+        ty = abs(ly0 + b * dp - py) / hy
+        wy = 1.0 - (0.0 if ty < 1e-9 else ty)
+        if wy <= 1e-12:
+            continue
+        for a in range(a0, a1 + 1):
+            if not lattice_ok[b, a]:
+                continue
+            tx = abs(lx0 + a * dp - px) / hx
+            wx = 1.0 - (0.0 if tx < 1e-9 else tx)
+            if wx > 1e-12:
+                out[b, a] += qv * (wx * wy / s)
+    return s
+
+
+@njit(cache=True)
+def _cell(qv, px, py, hx, hy, lx0, ly0, dp, lattice_ok, out):
+    ly, lx = lattice_ok.shape
+    a0 = max(int(np.ceil((px - 0.5 * hx - lx0) / dp - 1e-9)), 0)
+    a1 = min(int(np.ceil((px + 0.5 * hx - lx0) / dp - 1e-9)) - 1, lx - 1)
+    b0 = max(int(np.ceil((py - 0.5 * hy - ly0) / dp - 1e-9)), 0)
+    b1 = min(int(np.ceil((py + 0.5 * hy - ly0) / dp - 1e-9)) - 1, ly - 1)
+    k = 0
+    for b in range(b0, b1 + 1):
+        for a in range(a0, a1 + 1):
+            if lattice_ok[b, a]:
+                k += 1
+    if k == 0:
+        return 0
+    share = qv / k
+    for b in range(b0, b1 + 1):
+        for a in range(a0, a1 + 1):
+            if lattice_ok[b, a]:
+                out[b, a] += share
+    return k
+
+
+@njit(cache=True)
+def distribute_to_lattice(node_q, nx0, ny0, ndx, ndy, lx0, ly0, dp, lattice_ok, out):
+    """Share node quantities among the points of a particle lattice, conserving totals.
+
+    Node ``(j, i)`` sits at ``(nx0 + i ndx, ny0 + j ndy)``; lattice point
+    ``(b, a)`` at ``(lx0 + a dp, ly0 + b dp)``. Lattice points where
+    ``lattice_ok`` is False receive nothing.
+
+    * ``dp < ndx`` (finer lattice): the node's quantity is shared equally among
+      the valid lattice points inside its cell ``[x - dx/2, x + dx/2)`` x
+      ``[y - dy/2, y + dy/2)`` (half-open, so each point belongs to one cell). A
+      release of N nodes thus becomes about ``N (dx/dp)^2`` particles covering
+      the same area. If the cell holds no valid point, tent weights (below) of
+      half-width dx are used.
+    * ``dp >= ndx`` (coarser or equal lattice): tent (bilinear hat) weights of
+      half-width dp centred on the node: the cloud-in-cell weights read
+      backwards. An aligned lattice of the grid's spacing maps node to point one
+      to one (offsets within 1e-9 spacings snap).
+
+    Each node's weights sum to one, so totals are conserved to round-off.
+
+    Returns
+    -------
+    int
+        ``-1`` on success, else the flat index of the first node whose quantity
+        could not be placed (no valid lattice point near it).
+    """
+    ny, nx = node_q.shape
+    for j in range(ny):
+        for i in range(nx):
+            qv = node_q[j, i]
+            if qv == 0.0:
+                continue
+            px = nx0 + i * ndx
+            py = ny0 + j * ndy
+            if dp < ndx * (1.0 - 1e-9):
+                if _cell(qv, px, py, ndx, ndy, lx0, ly0, dp, lattice_ok, out) > 0:
+                    continue
+                h = _tent(qv, px, py, ndx, ndy, lx0, ly0, dp, lattice_ok, out, True)
+            else:
+                h = _tent(qv, px, py, dp, dp, lx0, ly0, dp, lattice_ok, out, True)
+            if h <= 0.0:
+                return j * nx + i
+    return -1

@@ -1,0 +1,27 @@
+"""The README's Python example runs as written (from the repository root)."""
+
+import re
+
+import numpy as np
+
+
+def test_readme_example_runs(repo_root, tmp_path, monkeypatch):
+    text = (repo_root / "README.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    assert blocks, "README has no Python example"
+    code = blocks[0].replace('"data/', f'"{repo_root}/data/')
+    monkeypatch.chdir(tmp_path)
+    ns: dict = {}
+    exec(compile(code, "README.md", "exec"), ns)
+    solid, grid = ns["solid"], ns["grid"]
+    assert solid.size == 1364 * 9  # 15 m nodes on a 5 m lattice
+    exact = grid.at_node["debris_flow__release_solid_thickness"].sum() * grid.dx**2
+    assert abs(solid.total_volume - exact) <= 1e-12 * exact
+    assert np.all(ns["bed"].flag == 0)
+    assert (tmp_path / "solid_depth.tif").exists()
+
+
+def test_readme_commands_match_ci(repo_root):
+    text = (repo_root / "README.md").read_text()
+    ci = (repo_root / ".ci" / "run").read_text().strip().splitlines()[-1]
+    assert ci in text, "the README's test command must be exactly what .ci/run runs"
