@@ -1,0 +1,964 @@
+"""SPHTwoPhaseFlow: the two-phase depth-integrated SPH solver on a Landlab DEM.
+
+The component owns two sets of SPH particles, the solid skeleton and the pore
+water, moving over the grid's ``topographic__elevation`` (model-spec §2-§4,
+§6-§9). It is a thin orchestration layer over the numba kernels in
+:mod:`landlab_geoflow.kernels`: neighbour search, SPH sums, closure, forces,
+basal resistance, interaction (drag) and boundaries.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from landlab import Component, NodeStatus, RasterModelGrid
+
+from .bed_surface import BedSurface
+from .grid_transfer import particle_totals_at_nodes
+from .kernels.basal import coulomb_deceleration, manning_implicit, voellmy_acceleration
+from .kernels.boundaries import OUTSIDE, enforce_walls, wrap
+from .kernels.closure import closure, densities
+from .kernels.forces import momentum_sum, pressure_coefficients, terrain_acceleration
+from .kernels.interaction import drag_coefficient, interaction_update
+from .kernels.neighbours import build_pairs
+from .kernels.sph_sums import cross_height, height_newton, shepard
+from .particles import RELEASE_SOLID, RELEASE_WATER, ParticleSet, seed_particles
+
+__all__ = ["SPHTwoPhaseFlow"]
+
+_CITE = """
+@article{tayyebi2022twophase,
+  author = {Moussavi Tayyebi, Saeid and Pastor, Manuel and Hern{\\'a}ndez, Andrei and
+            Gao, Lingang and Mart{\\'i}n Stickle, Miguel and Yifru, Ashenafi Lulseged and
+            Thakur, Vikas},
+  title = {Two-Phase Two-Layer Depth-Integrated {SPH-FD} Model: Application to Lahars
+           and Debris Flows},
+  journal = {Land},
+  volume = {11},
+  number = {10},
+  pages = {1629},
+  year = {2022},
+  doi = {10.3390/land11101629}
+}
+@misc{landlab_geoflow,
+  title = {landlab\\_geoflow: two-phase two-layer SPH-FD debris flows for Landlab},
+  year = {2026}
+}
+"""
+
+
+def _out(units, doc, dtype=float, optional=False, intent="out"):
+    return dict(dtype=dtype, intent=intent, optional=optional, units=units, mapping="node", doc=doc)
+
+
+class _ReadOnlyParticles:
+    """Read-only view of a particle set (arrays cannot be written)."""
+
+    def __init__(self, pset: ParticleSet, ids: np.ndarray):
+        self._p = pset
+        self._ids = ids
+
+    def _ro(self, arr):
+        view = arr.view()
+        view.flags.writeable = False
+        return view
+
+    x = property(lambda self: self._ro(self._p.x), doc="x position (m)")
+    y = property(lambda self: self._ro(self._p.y), doc="y position (m)")
+    vx = property(lambda self: self._ro(self._p.vx), doc="x velocity (m/s)")
+    vy = property(lambda self: self._ro(self._p.vy), doc="y velocity (m/s)")
+    volume = property(lambda self: self._ro(self._p.volume), doc="partial volume (m3)")
+    height = property(lambda self: self._ro(self._p.height), doc="partial height (m)")
+    smoothing_length = property(
+        lambda self: self._ro(self._p.smoothing_length), doc="SPH smoothing length (m)"
+    )
+    ids = property(lambda self: self._ro(self._ids), doc="persistent particle ids")
+
+    @property
+    def size(self) -> int:
+        """Number of particles."""
+        return self._p.size
+
+    def __len__(self):
+        return self._p.size
+
+
+class SPHTwoPhaseFlow(Component):
+    """Two-phase (solid skeleton + pore water) depth-integrated SPH flow on a DEM.
+
+    Two sets of SPH particles move in the horizontal plane over
+    ``topographic__elevation`` (DEM mode: vertical heights, bed-normal gravity
+    ``g_eff`` with the curvature term, constraint acceleration from the bed
+    gradient; model-spec §8.2). Heights come from SPH summation with variable
+    smoothing length (Rodriguez-Paz & Bonet 2005); momentum follows the
+    corrected equations (M1)/(M2) of the spec (§4.2, §7.3); basal resistance is
+    Coulomb friction on the effective stress (with an optional Voellmy turbulent
+    term) for the solid and Manning's law for the water; the drag (paper eq 35)
+    and Coulomb stopping are integrated exactly (spec §4.3, §6). Time
+    integration is classic RK4 for the explicit forces.
+
+    Without the Dewatering component the closure is the paper's "previous
+    model": ``alpha = 1`` and ``n = h_w / (h_s + h_w)`` unclamped. Pore pressure
+    is zero unless a PoreConsolidation component supplies it through
+    :meth:`set_pore_pressure`.
+
+    Parameters
+    ----------
+    grid : RasterModelGrid
+        Grid with ``topographic__elevation``; optional release fields
+        ``debris_flow__release_solid_thickness`` and
+        ``debris_flow__release_water_thickness`` (vertical partial thicknesses).
+        CLOSED nodes are walls; open grid edges let particles out (their volume
+        goes to the outflow tallies); LOOPED left/right (top/bottom) edges make
+        the domain periodic in x (y) with period ``ncols * dx`` (``nrows * dy``).
+    solid_density, water_density : float
+        Intrinsic densities (kg/m3), ``solid_density > water_density > 0``.
+    basal_friction_angle : float
+        Basal friction angle of the solid (degrees, in [0, 90)).
+    turbulence_coefficient : float or None
+        Voellmy xi (m/s2); None (default) switches the turbulent term off.
+    manning_n : float
+        Manning coefficient of the water phase (s m^-1/3).
+    terminal_velocity : float
+        V_T in the drag law (m/s).
+    drag_exponent : float
+        Exponent m of the drag law (1 or 2 in the paper).
+    particle_spacing : float, optional
+        Initial particle spacing (m); default the grid spacing.
+    smoothing_ratio : float
+        Initial smoothing length over particle spacing (kappa in l = kappa
+        (m/h)^(1/2)).
+    cfl : float
+        Courant number of the time step.
+    gravity : float
+        Gravitational acceleration (m/s2).
+    artificial_viscosity : float
+        Coefficient of the Lax-Friedrichs artificial viscosity (0 = off).
+    bed_slope_angle : float, optional
+        If given, run in bed-fitted mode on an analytic plane of this slope
+        (degrees, downhill toward +x): grid coordinates are along-slope,
+        heights bed-normal, ``g_n = g cos(theta)`` and in-plane gravity
+        ``g sin(theta)``; the elevation field is then not used.
+    arrival_depth : float
+        Depth threshold (m) for ``debris_flow__arrival_time``.
+    max_time_step : float
+        Upper bound of :meth:`calc_time_step` (s).
+    time_scheme : {"rk4", "rk2"}
+        Classic RK4 (default, as in the paper) or the midpoint rule.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from landlab import RasterModelGrid
+    >>> grid = RasterModelGrid((12, 20), xy_spacing=1.0)
+    >>> _ = grid.add_zeros("topographic__elevation", at="node")
+    >>> hs = grid.add_zeros("debris_flow__release_solid_thickness", at="node")
+    >>> hw = grid.add_zeros("debris_flow__release_water_thickness", at="node")
+    >>> block = (grid.x_of_node > 5) & (grid.x_of_node < 11) & (grid.y_of_node > 3) & (
+    ...     grid.y_of_node < 9)
+    >>> hs[block], hw[block] = 0.58, 0.42
+    >>> flow = SPHTwoPhaseFlow(grid, basal_friction_angle=20.0)
+    >>> v0 = flow.solid_volume
+    >>> elapsed = flow.run_one_step(0.2)
+    >>> round(elapsed, 12), abs(flow.solid_volume - v0) < 1e-12 * v0
+    (0.2, True)
+    >>> float(grid.at_node["debris_flow__maximum_depth"].max()) > 0.5
+    True
+    """
+
+    _name = "SPHTwoPhaseFlow"
+    _unit_agnostic = False
+    _cite_as = _CITE
+    _info = {
+        "topographic__elevation": dict(
+            dtype=float,
+            intent="in",
+            optional=False,
+            units="m",
+            mapping="node",
+            doc="Land surface topographic elevation",
+        ),
+        RELEASE_SOLID: dict(
+            dtype=float,
+            intent="in",
+            optional=True,
+            units="m",
+            mapping="node",
+            doc="Vertical partial thickness of solid released at the start (solid volume per area)",
+        ),
+        RELEASE_WATER: dict(
+            dtype=float,
+            intent="in",
+            optional=True,
+            units="m",
+            mapping="node",
+            doc="Vertical partial thickness of water released at the start (water volume per area)",
+        ),
+        "debris_flow__depth": _out("m", "Total vertical flow depth (solid, water and air)"),
+        "debris_flow__solid_depth": _out("m", "Vertical partial depth of the solid phase"),
+        "debris_flow__water_depth": _out("m", "Vertical partial depth of the water phase"),
+        "debris_flow__x_velocity": _out("m/s", "Flow velocity in x (solid where present)"),
+        "debris_flow__y_velocity": _out("m/s", "Flow velocity in y (solid where present)"),
+        "debris_flow__speed": _out("m/s", "Horizontal flow speed (solid where present)"),
+        "debris_flow__porosity": _out("-", "Depth-averaged porosity of the flowing mixture"),
+        "debris_flow__basal_pore_pressure": _out("Pa", "Total pore pressure at the flow base"),
+        "debris_flow__maximum_depth": _out("m", "Running maximum of debris_flow__depth"),
+        "debris_flow__maximum_speed": _out("m/s", "Running maximum of debris_flow__speed"),
+        "debris_flow__maximum_impact_pressure": _out(
+            "Pa", "Running maximum of bulk density times speed squared"
+        ),
+        "debris_flow__arrival_time": _out(
+            "s", "First time the depth exceeded the arrival threshold (NaN: never)"
+        ),
+    }
+
+    def __init__(
+        self,
+        grid,
+        solid_density=2400.0,
+        water_density=1000.0,
+        basal_friction_angle=20.0,
+        turbulence_coefficient=None,
+        manning_n=0.0,
+        terminal_velocity=5.0,
+        drag_exponent=1,
+        particle_spacing=None,
+        smoothing_ratio=1.3,
+        cfl=0.3,
+        gravity=9.81,
+        artificial_viscosity=1.0,
+        bed_slope_angle=None,
+        arrival_depth=0.01,
+        max_time_step=1.0,
+        time_scheme="rk4",
+    ):
+        if not isinstance(grid, RasterModelGrid):
+            raise ValueError("SPHTwoPhaseFlow needs a RasterModelGrid")
+        if not np.isclose(grid.dx, grid.dy):
+            raise ValueError("SPHTwoPhaseFlow needs square cells (dx == dy)")
+        super().__init__(grid)
+        self._rho_s = _positive("solid_density", solid_density)
+        self._rho_w = _positive("water_density", water_density)
+        if self._rho_s <= self._rho_w:
+            raise ValueError(
+                f"solid_density ({solid_density}) must exceed water_density ({water_density})"
+            )
+        phi = float(basal_friction_angle)
+        if not (0.0 <= phi < 90.0):
+            raise ValueError(f"basal_friction_angle must be in [0, 90) degrees, got {phi}")
+        self._tan_phi = math.tan(math.radians(phi))
+        if turbulence_coefficient is not None:
+            turbulence_coefficient = _positive("turbulence_coefficient", turbulence_coefficient)
+        self._xi = turbulence_coefficient
+        self._manning = float(manning_n)
+        if not (self._manning >= 0.0 and np.isfinite(self._manning)):
+            raise ValueError(f"manning_n must be >= 0, got {manning_n}")
+        self._vt = _positive("terminal_velocity", terminal_velocity)
+        self._m_exp = float(drag_exponent)
+        if not (self._m_exp >= 0.0 and np.isfinite(self._m_exp)):
+            raise ValueError(f"drag_exponent must be >= 0, got {drag_exponent}")
+        self._dp = float(grid.dx if particle_spacing is None else particle_spacing)
+        if not (self._dp > 0.0 and np.isfinite(self._dp)):
+            raise ValueError(f"particle_spacing must be positive, got {particle_spacing}")
+        self._kappa = _positive("smoothing_ratio", smoothing_ratio)
+        self._cfl = float(cfl)
+        if not (0.0 < self._cfl <= 1.0):
+            raise ValueError(f"cfl must be in (0, 1], got {cfl}")
+        self._g = _positive("gravity", gravity)
+        self._av = float(artificial_viscosity)
+        if not (self._av >= 0.0):
+            raise ValueError("artificial_viscosity must be >= 0")
+        self._arrival_depth = _positive("arrival_depth", arrival_depth)
+        self._max_dt = _positive("max_time_step", max_time_step)
+        if time_scheme not in ("rk4", "rk2"):
+            raise ValueError(f"time_scheme must be 'rk4' or 'rk2', got {time_scheme!r}")
+        self._scheme = time_scheme
+        if bed_slope_angle is None:
+            self._slope = None
+        else:
+            th = float(bed_slope_angle)
+            if not (-90.0 < th < 90.0):
+                raise ValueError(f"bed_slope_angle must be in (-90, 90), got {th}")
+            self._slope = math.radians(th)
+
+        self._two_layer = False
+        self._n_min = 0.0
+        self._s_r = 0.0
+
+        self._setup_domain()
+        solid, water = seed_particles(grid, particle_spacing=self._dp, smoothing_ratio=self._kappa)
+        self._s, self._w = solid, water
+        self._ell0 = self._kappa * self._dp
+        self._ell_cap = 4.0 * self._ell0
+        self._ell_floor = 0.25 * self._ell0
+        self._sid = np.arange(solid.size, dtype=np.int64)
+        self._wid = np.arange(water.size, dtype=np.int64)
+        self._dp_b = np.zeros(solid.size)
+        self._dp_mean = np.zeros(solid.size)
+        self._time = 0.0
+        self._out_s = 0.0
+        self._out_w = 0.0
+        self._n_steps = 0
+        self._particle_steps = 0
+        self._cache = None
+        self.initialize_output_fields()
+        self.grid.at_node["debris_flow__arrival_time"].fill(np.nan)
+        self._update_cache()
+        self._push_to_grid(initial=True)
+
+    # ------------------------------------------------------------------ set-up
+    def _setup_domain(self):
+        g = self._grid
+        nrows, ncols = g.shape
+        status = g.status_at_node.reshape(g.shape)
+        left, right = status[1:-1, 0], status[1:-1, -1]
+        bottom, top = status[0, 1:-1], status[-1, 1:-1]
+        looped = NodeStatus.LOOPED
+        self._perx = bool(np.all(left == looped) and np.all(right == looped))
+        self._pery = bool(np.all(bottom == looped) and np.all(top == looped))
+        self._x0 = float(g.x_of_node[0])
+        self._y0 = float(g.y_of_node[0])
+        self._period_x = ncols * g.dx if self._perx else 0.0
+        self._period_y = nrows * g.dy if self._pery else 0.0
+        self._xmin = self._x0 - 0.5 * g.dx
+        self._ymin = self._y0 - 0.5 * g.dy
+        self._closed = np.ascontiguousarray(
+            (g.status_at_node == NodeStatus.CLOSED).reshape(g.shape)
+        )
+        if self._slope is None:
+            self._bed = BedSurface(g)
+        else:
+            self._bed = None
+
+    # ---------------------------------------------------------- public state
+    @property
+    def solid_particles(self):
+        """Read-only view of the solid particles (x, y, vx, vy, volume, height, ids)."""
+        return _ReadOnlyParticles(self._s, self._sid)
+
+    @property
+    def water_particles(self):
+        """Read-only view of the water particles (x, y, vx, vy, volume, height, ids)."""
+        return _ReadOnlyParticles(self._w, self._wid)
+
+    @property
+    def solid_volume(self) -> float:
+        """Solid volume in the domain (m3)."""
+        return float(self._s.volume.sum())
+
+    @property
+    def water_volume(self) -> float:
+        """Water volume in the domain (m3)."""
+        return float(self._w.volume.sum())
+
+    @property
+    def outflow_solid_volume(self) -> float:
+        """Solid volume that left through open grid edges (m3)."""
+        return self._out_s
+
+    @property
+    def outflow_water_volume(self) -> float:
+        """Water volume that left through open grid edges (m3)."""
+        return self._out_w
+
+    @property
+    def elapsed_time(self) -> float:
+        """Simulated time (s)."""
+        return self._time
+
+    @property
+    def particle_steps(self) -> int:
+        """Particles (of either phase) advanced one full time step, summed over steps."""
+        return self._particle_steps
+
+    @property
+    def solid_state(self) -> dict:
+        """Closure and bed data at the solid particles (copies): ``n``, ``alpha``, ``h``
+        (total height), ``hs``, ``hw``, ``g_n``, ``slope_factor`` and the densities
+        ``rho_1``, ``rho_2``, ``rho_bar``, ``rho_prime``."""
+        c = self._cache["s"]
+        rho1, rho2, rhob, rhop = densities(c["n"], c["alpha"], self._rho_s, self._rho_w, self._s_r)
+        return dict(
+            n=c["n"].copy(),
+            alpha=c["alpha"].copy(),
+            h=c["h"].copy(),
+            hs=c["hp"].copy(),
+            hw=c["hcross"].copy(),
+            g_n=c["g_n"].copy(),
+            slope_factor=c["sf"].copy(),
+            rho_1=rho1,
+            rho_2=rho2,
+            rho_bar=rhob,
+            rho_prime=rhop,
+        )
+
+    def set_pore_pressure(self, basal_excess, mean_excess):
+        """Set the per-solid-particle excess pore pressure (Pa), basal and depth-averaged.
+
+        The basal value weakens friction (``max(0, rho' g_n h - dp_b)``); the
+        mean enters the pressure terms. Both stay fixed until set again.
+        """
+        b = np.ascontiguousarray(basal_excess, dtype=np.float64)
+        m = np.ascontiguousarray(mean_excess, dtype=np.float64)
+        if b.shape != (self._s.size,) or m.shape != (self._s.size,):
+            raise ValueError(f"pore pressures need one value per solid particle ({self._s.size})")
+        if not (np.all(np.isfinite(b)) and np.all(np.isfinite(m))):
+            raise ValueError("pore pressures must be finite")
+        self._dp_b = b.copy()
+        self._dp_mean = m.copy()
+        self._update_cache()
+
+    @property
+    def basal_excess_pore_pressure(self):
+        """Basal excess pore pressure per solid particle (Pa, copy)."""
+        return self._dp_b.copy()
+
+    def set_closure(
+        self, two_layer: bool, min_porosity: float = 0.0, upper_layer_saturation: float = 0.0
+    ):
+        """Select the closure: two-layer with porosity floor, or the previous model."""
+        if not (0.0 <= min_porosity < 1.0):
+            raise ValueError(f"min_porosity must be in [0, 1), got {min_porosity}")
+        if not (0.0 <= upper_layer_saturation < 1.0):
+            raise ValueError("upper_layer_saturation must be in [0, 1)")
+        self._two_layer = bool(two_layer)
+        self._n_min = float(min_porosity)
+        self._s_r = float(upper_layer_saturation)
+        self._update_cache()
+
+    # -------------------------------------------------------------- stepping
+    def calc_time_step(self) -> float:
+        """Stable time step: ``cfl * min l / (sqrt(g_n h) + |V|)`` over both phases (s)."""
+        if self._s.size + self._w.size == 0:
+            return self._max_dt
+        dt = self._max_dt
+        for key, p in (("s", self._s), ("w", self._w)):
+            if p.size == 0:
+                continue
+            c = self._cache[key]
+            speed = np.sqrt(p.vx**2 + p.vy**2) * c["sf"]
+            wave = np.sqrt(np.maximum(c["g_n"] * c["h"], 0.0))
+            dt = min(dt, float(self._cfl * np.min(c["ell"] / (wave + speed + 1e-12))))
+        return dt
+
+    def run_one_step(self, dt):
+        """Advance by ``dt`` seconds, sub-stepping at the stable step; returns ``dt``."""
+        dt = float(dt)
+        if not (dt >= 0.0 and np.isfinite(dt)):
+            raise ValueError(f"dt must be a finite non-negative number, got {dt}")
+        remaining = dt
+        while remaining > 1e-14 * max(dt, 1.0):
+            sub = min(self.calc_time_step(), remaining)
+            if self._s.size + self._w.size > 0:
+                self._step(sub)
+            self._time += sub
+            remaining -= sub
+            self._push_to_grid()
+        return dt
+
+    # ------------------------------------------------------------- internals
+    def _pairs(self, tx, ty, tell, sx, sy, sell, rscale):
+        lmax = max(float(tell.max()) if tell.size else 0.0, float(sell.max()) if sell.size else 0.0)
+        rad = rscale * max(lmax, 1e-12)
+        if self._perx:
+            ncx = max(1, int(self._period_x // rad))
+            cellx = self._period_x / ncx
+            xmin = self._xmin
+        else:
+            lo = min(tx.min() if tx.size else 0.0, sx.min() if sx.size else 0.0)
+            hi = max(tx.max() if tx.size else 0.0, sx.max() if sx.size else 0.0)
+            xmin = lo - 1e-9 * rad
+            ncx = int((hi - xmin) // rad) + 1
+            cellx = rad
+        if self._pery:
+            ncy = max(1, int(self._period_y // rad))
+            celly = self._period_y / ncy
+            ymin = self._ymin
+        else:
+            lo = min(ty.min() if ty.size else 0.0, sy.min() if sy.size else 0.0)
+            hi = max(ty.max() if ty.size else 0.0, sy.max() if sy.size else 0.0)
+            ymin = lo - 1e-9 * rad
+            ncy = int((hi - ymin) // rad) + 1
+            celly = rad
+        return build_pairs(
+            tx,
+            ty,
+            tell,
+            sx,
+            sy,
+            sell,
+            xmin,
+            ymin,
+            cellx,
+            celly,
+            ncx,
+            ncy,
+            self._period_x,
+            self._period_y,
+            rscale,
+        )
+
+    def _wrapped(self, x, y):
+        if self._perx:
+            x = x.copy()
+            wrap(x, self._xmin, self._period_x)
+        if self._pery:
+            y = y.copy()
+            wrap(y, self._ymin, self._period_y)
+        return x, y
+
+    def _bed_at(self, x, y, vx, vy):
+        n = x.size
+        if self._bed is None:
+            z = np.zeros(n)
+            gn = np.full(n, self._g * math.cos(self._slope))
+            return dict(bx=z, by=z, bxx=z, bxy=z, byy=z, g_n=gn, sf=np.ones(n))
+        xw, yw = self._wrapped(x, y)
+        s = self._bed.sample(xw, yw, vx, vy, gravity=self._g)
+        bx, by = s.gradient_x, s.gradient_y
+        return dict(
+            bx=bx,
+            by=by,
+            bxx=s.hessian_xx,
+            bxy=s.hessian_xy,
+            byy=s.hessian_yy,
+            g_n=s.gravity_factor * self._g,
+            sf=np.sqrt(1.0 + bx * bx + by * by),
+        )
+
+    def _heights(self, p, x, y, h_prev, ell_prev):
+        skin = 1.2
+        lo = np.maximum(ell_prev / skin, self._ell_floor)
+        hi = np.minimum(ell_prev * skin, self._ell_cap)
+        hi = np.maximum(hi, lo)
+        st, ix = self._pairs(x, y, hi, x, y, hi, 2.0)
+        h, ell = height_newton(
+            st,
+            ix,
+            x,
+            y,
+            p.volume,
+            h_prev,
+            self._kappa,
+            lo,
+            hi,
+            self._period_x,
+            self._period_y,
+            2,
+            1e-6,
+        )
+        return h, ell
+
+    def _evaluate(self, xs, ys, vsx, vsy, xw, yw, vwx, vwy, hs0, ells0, hw0, ellw0):
+        """All explicit accelerations and per-particle data at one stage."""
+        s, w = self._s, self._w
+        data = {}
+        hs, ells = self._heights(s, xs, ys, hs0, ells0) if s.size else (np.zeros(0), np.zeros(0))
+        hw, ellw = self._heights(w, xw, yw, hw0, ellw0) if w.size else (np.zeros(0), np.zeros(0))
+        per = (self._period_x, self._period_y)
+        if s.size and w.size:
+            sw = self._pairs(xs, ys, ells, xw, yw, ellw, 2.0)
+            ws = self._pairs(xw, yw, ellw, xs, ys, ells, 2.0)
+            hw_at_s = cross_height(sw[0], sw[1], xs, ys, ells, xw, yw, w.volume, ellw, *per)
+            hs_at_w = cross_height(ws[0], ws[1], xw, yw, ellw, xs, ys, s.volume, ells, *per)
+        else:
+            sw = ws = None
+            hw_at_s = np.zeros(s.size)
+            hs_at_w = np.zeros(w.size)
+        tl, nmin, sr = self._two_layer, self._n_min, self._s_r
+        for key, p, x, y, vx, vy, hp, ell, hc, pairs_cross in (
+            ("s", s, xs, ys, vsx, vsy, hs, ells, hw_at_s, sw),
+            ("w", w, xw, yw, vwx, vwy, hw, ellw, hs_at_w, ws),
+        ):
+            if p.size == 0:
+                data[key] = None
+                continue
+            if key == "s":
+                n, alpha, h, ha = closure(hp, hc, tl, nmin, sr)
+                dpm = self._dp_mean
+            else:
+                n, alpha, h, ha = closure(hc, hp, tl, nmin, sr)
+                if s.size and np.any(self._dp_mean != 0.0):
+                    vals = np.ascontiguousarray(self._dp_mean[:, None])
+                    dpm = shepard(
+                        pairs_cross[0],
+                        pairs_cross[1],
+                        xw,
+                        yw,
+                        ellw,
+                        xs,
+                        ys,
+                        s.volume,
+                        hs,
+                        ells,
+                        vals,
+                        *per,
+                    )[0][:, 0]
+                else:
+                    dpm = np.zeros(p.size)
+            bed = self._bed_at(x, y, vx, vy)
+            pc, fc = pressure_coefficients(
+                key == "s", n, alpha, h, bed["g_n"], dpm, self._rho_s, self._rho_w, sr
+            )
+            c = np.sqrt(np.maximum(bed["g_n"] * h, 0.0))
+            st, ix = self._pairs(x, y, ell, x, y, ell, 2.0)
+            fx, fy = momentum_sum(
+                st,
+                ix,
+                x,
+                y,
+                vx,
+                vy,
+                p.volume,
+                hp,
+                ell,
+                pc,
+                fc,
+                n,
+                -1.0 if key == "s" else 1.0,
+                c,
+                self._av,
+                *per,
+            )
+            if self._bed is None:
+                ax = fx + self._g * math.sin(self._slope)
+                ay = fy
+            else:
+                ax, ay = terrain_acceleration(
+                    fx,
+                    fy,
+                    bed["bx"],
+                    bed["by"],
+                    bed["bxx"],
+                    bed["bxy"],
+                    bed["byy"],
+                    vx,
+                    vy,
+                    self._g,
+                )
+            speed3 = np.sqrt(vx * vx + vy * vy + (bed["bx"] * vx + bed["by"] * vy) ** 2)
+            if key == "s" and self._xi is not None:
+                _, _, rhob, _ = densities(n, alpha, self._rho_s, self._rho_w, sr)
+                tx, ty = voellmy_acceleration(
+                    vx, vy, speed3, rhob, self._xi, self._g, bed["sf"], self._rho_s, hp
+                )
+                ax = ax + tx
+                ay = ay + ty
+            data[key] = dict(
+                hp=hp,
+                ell=ell,
+                hcross=hc,
+                n=n,
+                alpha=alpha,
+                h=h,
+                ha=ha,
+                ax=ax,
+                ay=ay,
+                speed3=speed3,
+                **bed,
+            )
+        data["sw"], data["ws"] = sw, ws
+        return data
+
+    def _update_cache(self):
+        s, w = self._s, self._w
+        self._cache = self._evaluate(
+            s.x,
+            s.y,
+            s.vx,
+            s.vy,
+            w.x,
+            w.y,
+            w.vx,
+            w.vy,
+            s.height,
+            s.smoothing_length,
+            w.height,
+            w.smoothing_length,
+        )
+        self._store_heights(self._cache)
+
+    def _store_heights(self, data):
+        for key, p in (("s", self._s), ("w", self._w)):
+            if data[key] is not None:
+                p.height = np.ascontiguousarray(data[key]["hp"])
+                p.smoothing_length = np.ascontiguousarray(data[key]["ell"])
+
+    def _acc(self, d, key, n):
+        if d[key] is None:
+            return np.zeros(n), np.zeros(n)
+        return d[key]["ax"], d[key]["ay"]
+
+    def _step(self, dt):
+        s, w = self._s, self._w
+        ns, nw = s.size, w.size
+        x0 = [s.x.copy(), s.y.copy(), w.x.copy(), w.y.copy()]
+        v0 = [s.vx.copy(), s.vy.copy(), w.vx.copy(), w.vy.copy()]
+        d1 = self._cache
+        a1 = [*self._acc(d1, "s", ns), *self._acc(d1, "w", nw)]
+        hl = [s.height, s.smoothing_length, w.height, w.smoothing_length]
+
+        def stage(c, vst, ast, d_prev):
+            xs = [x0[i] + c * dt * vst[i] for i in range(4)]
+            vs = [v0[i] + c * dt * ast[i] for i in range(4)]
+            hs0 = d_prev["s"]["hp"] if d_prev["s"] is not None else hl[0]
+            es0 = d_prev["s"]["ell"] if d_prev["s"] is not None else hl[1]
+            hw0 = d_prev["w"]["hp"] if d_prev["w"] is not None else hl[2]
+            ew0 = d_prev["w"]["ell"] if d_prev["w"] is not None else hl[3]
+            d = self._evaluate(
+                xs[0], xs[1], vs[0], vs[1], xs[2], xs[3], vs[2], vs[3], hs0, es0, hw0, ew0
+            )
+            return vs, [*self._acc(d, "s", ns), *self._acc(d, "w", nw)], d
+
+        if self._scheme == "rk4":
+            v2, a2, d2 = stage(0.5, v0, a1, d1)
+            v3, a3, d3 = stage(0.5, v2, a2, d2)
+            v4, a4, _ = stage(1.0, v3, a3, d3)
+            x_rk = [x0[i] + dt / 6.0 * (v0[i] + 2 * v2[i] + 2 * v3[i] + v4[i]) for i in range(4)]
+            v_rk = [v0[i] + dt / 6.0 * (a1[i] + 2 * a2[i] + 2 * a3[i] + a4[i]) for i in range(4)]
+        else:
+            v2, a2, _ = stage(0.5, v0, a1, d1)
+            x_rk = [x0[i] + dt * v2[i] for i in range(4)]
+            v_rk = [v0[i] + dt * a2[i] for i in range(4)]
+        abar = [(v_rk[i] - v0[i]) / dt for i in range(4)]
+        vs1, vsb, held, vw1, vwb = self._interaction(d1, v0, abar, dt)
+        # positions: RK4 positions corrected by the interaction's mean-velocity change
+        xs_new = x_rk[0] + dt * (vsb[:, 0] - (v0[0] + 0.5 * dt * abar[0]))
+        ys_new = x_rk[1] + dt * (vsb[:, 1] - (v0[1] + 0.5 * dt * abar[1]))
+        xs_new[held] = x0[0][held]
+        ys_new[held] = x0[1][held]
+        xw_new = x_rk[2] + dt * (vwb[:, 0] - (v0[2] + 0.5 * dt * abar[2]))
+        yw_new = x_rk[3] + dt * (vwb[:, 1] - (v0[3] + 0.5 * dt * abar[3]))
+        self._particle_steps += ns + nw
+        self._n_steps += 1
+        self._apply_boundaries("s", x0[0], x0[1], xs_new, ys_new, vs1)
+        self._apply_boundaries("w", x0[2], x0[3], xw_new, yw_new, vw1)
+        self._update_cache()
+
+    def _interaction(self, d, v0, abar, dt):
+        s, w = self._s, self._w
+        ns, nw = s.size, w.size
+        per = (self._period_x, self._period_y)
+        rs, rw, g = self._rho_s, self._rho_w, self._g
+        eps = 1e-9
+        vs1 = np.zeros((ns, 2))
+        vsb = np.zeros((ns, 2))
+        held = np.zeros(ns, dtype=bool)
+        vw1 = np.zeros((nw, 2))
+        vwb = np.zeros((nw, 2))
+        f_s = np.zeros(ns)
+        if ns:
+            ds = d["s"]
+            _, _, _, rhop = densities(ds["n"], ds["alpha"], rs, rw, self._s_r)
+            f_s = coulomb_deceleration(
+                np.full(ns, self._tan_phi),
+                rhop,
+                ds["g_n"],
+                ds["h"],
+                self._dp_b,
+                ds["sf"],
+                rs,
+                ds["hp"],
+            )
+        if ns:
+            ds = d["s"]
+            if nw:
+                vals = np.ascontiguousarray(np.column_stack((v0[2], v0[3], abar[2], abar[3])))
+                sw = d["sw"]
+                wv, _ = shepard(
+                    sw[0],
+                    sw[1],
+                    s.x,
+                    s.y,
+                    ds["ell"],
+                    w.x,
+                    w.y,
+                    w.volume,
+                    d["w"]["hp"],
+                    d["w"]["ell"],
+                    vals,
+                    *per,
+                )
+            else:
+                wv = np.zeros((ns, 4))
+            hw_at = ds["hcross"]
+            c = drag_coefficient(ds["n"], hw_at, rs, rw, g, self._vt, self._m_exp)
+            vs_arr = np.ascontiguousarray(np.column_stack((v0[0], v0[1])))
+            as_arr = np.ascontiguousarray(np.column_stack((abar[0], abar[1])))
+            vs1, vsb, held = interaction_update(
+                True,
+                rs * ds["hp"],
+                rw * hw_at,
+                c,
+                vs_arr,
+                np.ascontiguousarray(wv[:, :2]),
+                as_arr,
+                np.ascontiguousarray(wv[:, 2:]),
+                f_s,
+                ds["bx"],
+                ds["by"],
+                dt,
+                eps,
+            )
+        if nw:
+            dw = d["w"]
+            if ns:
+                vals = np.ascontiguousarray(np.column_stack((v0[0], v0[1], abar[0], abar[1], f_s)))
+                ws = d["ws"]
+                sv, _ = shepard(
+                    ws[0],
+                    ws[1],
+                    w.x,
+                    w.y,
+                    dw["ell"],
+                    s.x,
+                    s.y,
+                    s.volume,
+                    d["s"]["hp"],
+                    d["s"]["ell"],
+                    vals,
+                    *per,
+                )
+            else:
+                sv = np.zeros((nw, 5))
+            hs_at = dw["hcross"]
+            c = drag_coefficient(dw["n"], dw["hp"], rs, rw, g, self._vt, self._m_exp)
+            vw_arr = np.ascontiguousarray(np.column_stack((v0[2], v0[3])))
+            aw_arr = np.ascontiguousarray(np.column_stack((abar[2], abar[3])))
+            vw1, vwb, _ = interaction_update(
+                False,
+                rs * hs_at,
+                rw * dw["hp"],
+                c,
+                np.ascontiguousarray(sv[:, :2]),
+                vw_arr,
+                np.ascontiguousarray(sv[:, 2:4]),
+                aw_arr,
+                np.ascontiguousarray(sv[:, 4]),
+                dw["bx"],
+                dw["by"],
+                dt,
+                eps,
+            )
+            if self._manning > 0.0:
+                bxw, byw = dw["bx"], dw["by"]
+                vx, vy = vw1[:, 0].copy(), vw1[:, 1].copy()
+                vbx, vby = vwb[:, 0].copy(), vwb[:, 1].copy()
+                sp = np.sqrt(vx * vx + vy * vy + (bxw * vx + byw * vy) ** 2)
+                manning_implicit(vx, vy, vbx, vby, sp, dw["h"] / dw["sf"], self._manning, g, dt)
+                vw1 = np.column_stack((vx, vy))
+                vwb = np.column_stack((vbx, vby))
+        return vs1, vsb, held, vw1, vwb
+
+    def _apply_boundaries(self, key, xo, yo, xn, yn, v1):
+        p = self._s if key == "s" else self._w
+        vx = np.ascontiguousarray(v1[:, 0]) if p.size else np.zeros(0)
+        vy = np.ascontiguousarray(v1[:, 1]) if p.size else np.zeros(0)
+        xn = np.ascontiguousarray(xn)
+        yn = np.ascontiguousarray(yn)
+        code = enforce_walls(
+            xo,
+            yo,
+            xn,
+            yn,
+            vx,
+            vy,
+            self._x0,
+            self._y0,
+            self._grid.dx,
+            self._grid.dy,
+            self._closed,
+            self._perx,
+            self._pery,
+        )
+        wrap(xn, self._xmin, self._period_x)
+        wrap(yn, self._ymin, self._period_y)
+        p.x, p.y, p.vx, p.vy = xn, yn, vx, vy
+        gone = code == OUTSIDE
+        if gone.any():
+            vol = float(p.volume[gone].sum())
+            keep = ~gone
+            if key == "s":
+                self._out_s += vol
+                self._s = p.select(keep)
+                self._sid = self._sid[keep]
+                self._dp_b = self._dp_b[keep]
+                self._dp_mean = self._dp_mean[keep]
+            else:
+                self._out_w += vol
+                self._w = p.select(keep)
+                self._wid = self._wid[keep]
+
+    # ---------------------------------------------------------------- output
+    def _node_totals(self, p, q):
+        x, y = p.x, p.y
+        if self._perx or self._pery:
+            x = np.clip(x, self._x0, self._x0 + (self._grid.shape[1] - 1) * self._grid.dx)
+            y = np.clip(y, self._y0, self._y0 + (self._grid.shape[0] - 1) * self._grid.dy)
+        return particle_totals_at_nodes(self._grid, x, y, q, strict=False)
+
+    def _push_to_grid(self, initial=False):
+        g = self._grid
+        at = g.at_node
+        area = g.dx * g.dy
+        s, w = self._s, self._w
+        zeros = np.zeros(g.number_of_nodes)
+        vs = self._node_totals(s, s.volume) if s.size else zeros
+        vw = self._node_totals(w, w.volume) if w.size else zeros
+        hs, hw = vs / area, vw / area
+        n, alpha, h, _ = closure(hs, hw, self._two_layer, self._n_min, self._s_r)
+        at["debris_flow__solid_depth"][:] = hs
+        at["debris_flow__water_depth"][:] = hw
+        at["debris_flow__depth"][:] = h
+        at["debris_flow__porosity"][:] = np.where(h > 0.0, n, 0.0)
+        ux = np.zeros(g.number_of_nodes)
+        uy = np.zeros(g.number_of_nodes)
+        if s.size:
+            sx, sy = self._node_totals(s, s.volume * s.vx), self._node_totals(s, s.volume * s.vy)
+            np.divide(sx, vs, out=ux, where=vs > 0)
+            np.divide(sy, vs, out=uy, where=vs > 0)
+        if w.size:
+            wx, wy = self._node_totals(w, w.volume * w.vx), self._node_totals(w, w.volume * w.vy)
+            only_w = (vs <= 0) & (vw > 0)
+            ux[only_w] = wx[only_w] / vw[only_w]
+            uy[only_w] = wy[only_w] / vw[only_w]
+        at["debris_flow__x_velocity"][:] = ux
+        at["debris_flow__y_velocity"][:] = uy
+        speed = np.sqrt(ux * ux + uy * uy)
+        at["debris_flow__speed"][:] = speed
+        pb = np.zeros(g.number_of_nodes)
+        if s.size:
+            c = self._cache["s"]
+            p_part = self._rho_w * c["g_n"] * c["alpha"] * c["h"] + self._dp_b
+            num = self._node_totals(s, s.volume * p_part)
+            np.divide(num, vs, out=pb, where=vs > 0)
+        if w.size:
+            c = self._cache["w"]
+            p_part = self._rho_w * c["g_n"] * c["alpha"] * c["h"]
+            num = self._node_totals(w, w.volume * p_part)
+            only_w = (vs <= 0) & (vw > 0)
+            pb[only_w] = num[only_w] / vw[only_w]
+        at["debris_flow__basal_pore_pressure"][:] = pb
+        _, _, rhob, _ = densities(n, alpha, self._rho_s, self._rho_w, self._s_r)
+        rhob = np.where(hs > 0, rhob, self._rho_w)
+        np.maximum(at["debris_flow__maximum_depth"], h, out=at["debris_flow__maximum_depth"])
+        np.maximum(at["debris_flow__maximum_speed"], speed, out=at["debris_flow__maximum_speed"])
+        np.maximum(
+            at["debris_flow__maximum_impact_pressure"],
+            rhob * speed**2,
+            out=at["debris_flow__maximum_impact_pressure"],
+        )
+        arr = at["debris_flow__arrival_time"]
+        new = np.isnan(arr) & (h >= self._arrival_depth)
+        arr[new] = 0.0 if initial else self._time
+
+
+def _positive(name, value):
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a positive number, got {value!r}") from None
+    if not (v > 0.0 and np.isfinite(v)):
+        raise ValueError(f"{name} must be positive, got {value!r}")
+    return v

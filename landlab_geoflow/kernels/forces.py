@@ -1,0 +1,137 @@
+"""Momentum terms of the two phases (model-spec §4.2, §7.3, §8.2).
+
+Per unit base area, with compressive-positive magnitudes::
+
+    Pi_w = 1/2 rho_w g_n alpha^2 h^2 + alpha h dp_mean          (pore pressure integral)
+    T    = 1/2 g_n h^2 [rho_2 (1 - alpha^2) + rho_1 alpha^2]     (total stress integral)
+    P_s  = (T - n Pi_w) / rho_s,  F_s = Pi_w / rho_s
+    P_w  = n Pi_w / rho_w,        F_w = Pi_w / rho_w
+    dv_s/dt = -(1/h_s) grad P_s - (F_s/h_s) grad n + ...
+    dv_w/dt = -(1/h_w) grad P_w + (F_w/h_w) grad n + ...
+
+discretised as (h_a: the phase's own SPH height)::
+
+    a_i = - sum_j m_j [P_i/h_i^2 grad_i W(r, l_i) + P_j/h_j^2 grad_i W(r, l_j)]
+          -/+ (F_i/h_i) sum_j (m_j/h_j)(n_j - n_i) grad_i W(r, lbar)
+          - sum_j m_j Pi^AV_ij grad_i W(r, lbar)
+
+with the Lax-Friedrichs artificial viscosity of Ata & Soulaimani (as in PySPH's
+shallow-water scheme) between approaching particles of the same phase only.
+"""
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from .closure import densities
+from .neighbours import min_image
+from .sph_kernel import dwdr_cubic
+
+
+@njit(cache=True, parallel=True)
+def pressure_coefficients(is_solid, n, alpha, h, g_n, dp_mean, rho_s, rho_w, s_r):
+    """P and F (m^3/s^2) of one phase at its particles (see module docstring)."""
+    m = n.shape[0]
+    p_out = np.empty(m)
+    f_out = np.empty(m)
+    for i in prange(m):
+        rho1, rho2, _, _ = densities(n[i], alpha[i], rho_s, rho_w, s_r)
+        a = alpha[i]
+        hh = h[i]
+        pi_w = 0.5 * rho_w * g_n[i] * a * a * hh * hh + a * hh * dp_mean[i]
+        if is_solid:
+            t = 0.5 * g_n[i] * hh * hh * (rho2 * (1.0 - a * a) + rho1 * a * a)
+            p_out[i] = (t - n[i] * pi_w) / rho_s
+            f_out[i] = pi_w / rho_s
+        else:
+            p_out[i] = n[i] * pi_w / rho_w
+            f_out[i] = pi_w / rho_w
+    return p_out, f_out
+
+
+@njit(cache=True, parallel=True)
+def momentum_sum(start, index, x, y, vx, vy, m, hp, ell, p, f, n, sign_n, c, av, px, py):
+    """SPH pressure, porosity-gradient and viscous accelerations of one phase.
+
+    Parameters
+    ----------
+    start, index : pair list of the phase with itself
+    x, y, vx, vy, m, hp, ell : particle arrays (hp: the phase's SPH height)
+    p, f : pressure coefficients from :func:`pressure_coefficients`
+    n : porosity at the particles
+    sign_n : -1.0 for the solid, +1.0 for the water
+    c : wave speed sqrt(g_n h) at the particles (for the viscosity)
+    av : artificial viscosity coefficient (0 switches it off)
+    px, py : periods (0 = not periodic)
+
+    Returns
+    -------
+    ax, ay : ndarray
+    """
+    nn = x.shape[0]
+    ax = np.zeros(nn)
+    ay = np.zeros(nn)
+    for i in prange(nn):
+        if hp[i] <= 0.0:
+            continue
+        pi_h2 = p[i] / (hp[i] * hp[i])
+        sx = 0.0
+        sy = 0.0
+        gx = 0.0
+        gy = 0.0
+        for q in range(start[i], start[i + 1]):
+            j = index[q]
+            if j == i or hp[j] <= 0.0:
+                continue
+            dx = min_image(x[i] - x[j], px)
+            dy = min_image(y[i] - y[j], py)
+            r2 = dx * dx + dy * dy
+            if r2 <= 0.0:
+                continue
+            r = math.sqrt(r2)
+            lbar = 0.5 * (ell[i] + ell[j])
+            gi = dwdr_cubic(r, ell[i]) / r
+            gj = dwdr_cubic(r, ell[j]) / r
+            gb = dwdr_cubic(r, lbar) / r
+            coef = m[j] * (pi_h2 * gi + p[j] / (hp[j] * hp[j]) * gj)
+            dn = m[j] / hp[j] * (n[j] - n[i]) * gb
+            visc = 0.0
+            if av > 0.0:
+                vdotx = (vx[i] - vx[j]) * dx + (vy[i] - vy[j]) * dy
+                if vdotx < 0.0:
+                    mu = lbar * vdotx / (r2 + 0.01 * lbar * lbar)
+                    visc = -av * 0.5 * (c[i] + c[j]) * mu / (0.5 * (hp[i] + hp[j]))
+            tot = coef + m[j] * visc * gb
+            sx += tot * dx
+            sy += tot * dy
+            gx += dn * dx
+            gy += dn * dy
+        fi = f[i] / hp[i]
+        ax[i] = -sx + sign_n * fi * gx
+        ay[i] = -sy + sign_n * fi * gy
+    return ax, ay
+
+
+@njit(cache=True, parallel=True)
+def terrain_acceleration(fx, fy, bx, by, bxx, bxy, byy, vx, vy, g):
+    """Add gravity with the bed constraint in DEM mode (model-spec §8.2).
+
+    For a particle moving on ``z = b(x, y)`` with horizontal in-plane force
+    ``f`` (per unit mass), the horizontal acceleration is
+    ``a = f - [(g + w.K.w + grad b . f) / (1 + |grad b|^2)] grad b``.
+
+    Returns
+    -------
+    ax, ay : ndarray
+    """
+    m = fx.shape[0]
+    ax = np.empty(m)
+    ay = np.empty(m)
+    for i in prange(m):
+        s2 = 1.0 + bx[i] * bx[i] + by[i] * by[i]
+        curv = vx[i] * vx[i] * bxx[i] + 2.0 * vx[i] * vy[i] * bxy[i] + vy[i] * vy[i] * byy[i]
+        lam = (g + curv + bx[i] * fx[i] + by[i] * fy[i]) / s2
+        ax[i] = fx[i] - lam * bx[i]
+        ay[i] = fy[i] - lam * by[i]
+    return ax, ay

@@ -1,0 +1,204 @@
+"""Neighbour search with cell lists (linear in the number of particles), numba.
+
+Particles are binned into square cells of side at least the search radius; a
+pair list in compressed-row form (``start``, ``index``) is then built in two
+parallel passes (count, fill). Each row lists, in a fixed order, every particle
+``j`` of the *source* set within ``radius_scale * max(ell_i, ell_j)`` of target
+particle ``i`` (the cubic spline's support, with a skin), so results never
+depend on the number of threads.
+
+Periodic (looped) directions use the minimum-image convention: a domain length
+``period_x > 0`` wraps x; 0 means not periodic.
+"""
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+
+@njit(cache=True, inline="always")
+def min_image(d, period):
+    """Minimum-image displacement for a periodic length (no-op if period <= 0)."""
+    if period > 0.0:
+        d -= period * math.floor(d / period + 0.5)
+    return d
+
+
+@njit(cache=True)
+def _bin(x, y, xmin, ymin, cellx, celly, ncx, ncy, px, py):
+    n = x.shape[0]
+    cell_of = np.empty(n, dtype=np.int64)
+    for k in range(n):
+        fx = (x[k] - xmin) / cellx
+        fy = (y[k] - ymin) / celly
+        cx = int(math.floor(fx)) if fx == fx else 0
+        cy = int(math.floor(fy)) if fy == fy else 0
+        if px > 0.0:
+            cx %= ncx
+        if py > 0.0:
+            cy %= ncy
+        cx = min(max(cx, 0), ncx - 1)
+        cy = min(max(cy, 0), ncy - 1)
+        cell_of[k] = cy * ncx + cx
+    count = np.zeros(ncx * ncy + 1, dtype=np.int64)
+    for k in range(n):
+        count[cell_of[k] + 1] += 1
+    for c in range(ncx * ncy):
+        count[c + 1] += count[c]
+    order = np.empty(n, dtype=np.int64)
+    fill = count[:-1].copy()
+    for k in range(n):  # stable: keeps index order within a cell
+        c = cell_of[k]
+        order[fill[c]] = k
+        fill[c] += 1
+    return count, order
+
+
+@njit(cache=True)
+def _cell_range(c, nc, periodic):
+    """Range of neighbour cells along one axis, each cell once (wrap with % nc)."""
+    if periodic:
+        if nc < 3:
+            return 0, nc
+        return c - 1, c + 2
+    return max(c - 1, 0), min(c + 1, nc - 1) + 1
+
+
+@njit(cache=True, parallel=True)
+def build_pairs(
+    tx, ty, tell, sx, sy, sell, xmin, ymin, cellx, celly, ncx, ncy, px, py, radius_scale
+):
+    """Pair list from target particles (tx, ty, tell) to source particles.
+
+    Parameters
+    ----------
+    tx, ty, tell : ndarray
+        Target positions and smoothing lengths.
+    sx, sy, sell : ndarray
+        Source positions and smoothing lengths (may be the target arrays).
+    xmin, ymin, cellx, celly : float
+        Cell grid origin and cell sides (each >= radius_scale * max smoothing length).
+    ncx, ncy : int
+        Number of cells per axis (for a periodic axis, ``ncx * cell`` is the period).
+    px, py : float
+        Periods (0 = not periodic).
+    radius_scale : float
+        Pairs are kept where ``r < radius_scale * max(ell_i, ell_j)``.
+
+    Returns
+    -------
+    start : ndarray of int64, shape (n_target + 1,)
+    index : ndarray of int64
+        Source indices; row i is ``index[start[i]:start[i+1]]``, in cell order.
+    """
+    nt = tx.shape[0]
+    start_c, order = _bin(sx, sy, xmin, ymin, cellx, celly, ncx, ncy, px, py)
+    counts = np.zeros(nt + 1, dtype=np.int64)
+    for i in prange(nt):
+        counts[i + 1] = _scan(
+            i,
+            tx,
+            ty,
+            tell,
+            sx,
+            sy,
+            sell,
+            xmin,
+            ymin,
+            cellx,
+            celly,
+            ncx,
+            ncy,
+            px,
+            py,
+            radius_scale,
+            start_c,
+            order,
+            counts,
+            False,
+            0,
+        )
+    for i in range(nt):
+        counts[i + 1] += counts[i]
+    index = np.empty(counts[nt], dtype=np.int64)
+    for i in prange(nt):
+        _scan(
+            i,
+            tx,
+            ty,
+            tell,
+            sx,
+            sy,
+            sell,
+            xmin,
+            ymin,
+            cellx,
+            celly,
+            ncx,
+            ncy,
+            px,
+            py,
+            radius_scale,
+            start_c,
+            order,
+            index,
+            True,
+            counts[i],
+        )
+    return counts, index
+
+
+@njit(cache=True)
+def _scan(
+    i,
+    tx,
+    ty,
+    tell,
+    sx,
+    sy,
+    sell,
+    xmin,
+    ymin,
+    cellx,
+    celly,
+    ncx,
+    ncy,
+    px,
+    py,
+    radius_scale,
+    start_c,
+    order,
+    out,
+    write,
+    offset,
+):
+    xi, yi, li = tx[i], ty[i], tell[i]
+    fx = (xi - xmin) / cellx
+    fy = (yi - ymin) / celly
+    cx = int(math.floor(fx)) if fx == fx else 0
+    cy = int(math.floor(fy)) if fy == fy else 0
+    if px > 0.0:
+        cx %= ncx
+    if py > 0.0:
+        cy %= ncy
+    cx = min(max(cx, 0), ncx - 1)
+    cy = min(max(cy, 0), ncy - 1)
+    ax0, ax1 = _cell_range(cx, ncx, px > 0.0)
+    ay0, ay1 = _cell_range(cy, ncy, py > 0.0)
+    k = 0
+    for ay in range(ay0, ay1):
+        cyy = ay % ncy if (py > 0.0) else ay
+        for ax in range(ax0, ax1):
+            cxx = ax % ncx if (px > 0.0) else ax
+            c = cyy * ncx + cxx
+            for m in range(start_c[c], start_c[c + 1]):
+                j = order[m]
+                dx = min_image(xi - sx[j], px)
+                dy = min_image(yi - sy[j], py)
+                lim = radius_scale * max(li, sell[j])
+                if dx * dx + dy * dy < lim * lim:
+                    if write:
+                        out[offset + k] = j
+                    k += 1
+    return k
