@@ -22,7 +22,7 @@ from .kernels.closure import closure, densities
 from .kernels.forces import momentum_sum, pressure_coefficients, terrain_acceleration
 from .kernels.interaction import drag_coefficient, interaction_update
 from .kernels.neighbours import build_pairs
-from .kernels.sph_sums import cross_height, height_newton, shepard
+from .kernels.sph_sums import cross_height, height_newton, point_interpolate, shepard
 from .particles import RELEASE_SOLID, RELEASE_WATER, ParticleSet, seed_particles
 
 __all__ = ["SPHTwoPhaseFlow"]
@@ -146,6 +146,11 @@ class SPHTwoPhaseFlow(Component):
         Upper bound of :meth:`calc_time_step` (s).
     time_scheme : {"rk4", "rk2"}
         Classic RK4 (default, as in the paper) or the midpoint rule.
+    dimension : {2, 1}
+        2 (default): 2-D SPH in the horizontal plane. 1: 1-D SPH along x on a
+        grid whose top and bottom edges are LOOPED; particles at the same x in
+        different rows act as one column (mass per unit width = volume / strip
+        width), as in the paper's 1-D dam break and the analytic tests.
 
     Examples
     --------
@@ -232,6 +237,7 @@ class SPHTwoPhaseFlow(Component):
         arrival_depth=0.01,
         max_time_step=1.0,
         time_scheme="rk4",
+        dimension=2,
     ):
         if not isinstance(grid, RasterModelGrid):
             raise ValueError("SPHTwoPhaseFlow needs a RasterModelGrid")
@@ -282,6 +288,10 @@ class SPHTwoPhaseFlow(Component):
                 raise ValueError(f"bed_slope_angle must be in (-90, 90), got {th}")
             self._slope = math.radians(th)
 
+        if dimension not in (1, 2):
+            raise ValueError(f"dimension must be 1 or 2, got {dimension!r}")
+        self._dim = int(dimension)
+
         self._two_layer = False
         self._n_min = 0.0
         self._s_r = 0.0
@@ -289,8 +299,17 @@ class SPHTwoPhaseFlow(Component):
         self._setup_domain()
         solid, water = seed_particles(grid, particle_spacing=self._dp, smoothing_ratio=self._kappa)
         self._s, self._w = solid, water
+        if self._dim == 1:
+            if not self._pery:
+                raise ValueError("dimension=1 needs LOOPED top and bottom grid edges (a strip)")
+            rows = max(1, int(round(self._period_y / self._dp)))
+            self._kappa_eff = self._kappa * rows  # l = kappa * dp with rows merged
+            self._kper = (self._period_x, 0.0, 1)
+        else:
+            self._kappa_eff = self._kappa
+            self._kper = (self._period_x, self._period_y, 2)
         self._ell0 = self._kappa * self._dp
-        self._ell_cap = 4.0 * self._ell0
+        self._ell_cap = 1e3 * self._ell0
         self._ell_floor = 0.25 * self._ell0
         self._sid = np.arange(solid.size, dtype=np.int64)
         self._wid = np.arange(water.size, dtype=np.int64)
@@ -393,6 +412,39 @@ class SPHTwoPhaseFlow(Component):
             rho_prime=rhop,
         )
 
+    def sample(self, x, y, phase: str = "water"):
+        """SPH height and velocity of one phase at arbitrary points (gauges, profiles).
+
+        Parameters
+        ----------
+        x, y : array_like
+            Points (m).
+        phase : {"water", "solid"}
+
+        Returns
+        -------
+        height, vx, vy : ndarray
+            Partial height (m) by SPH summation and Shepard-mean velocity (m/s);
+            zero where no particle reaches the point.
+        """
+        if phase not in ("solid", "water"):
+            raise ValueError(f"phase must be 'solid' or 'water', got {phase!r}")
+        p = self._s if phase == "solid" else self._w
+        x = np.ascontiguousarray(np.atleast_1d(x), dtype=np.float64)
+        y = np.ascontiguousarray(np.atleast_1d(y), dtype=np.float64)
+        if x.shape != y.shape:
+            raise ValueError("x and y must have the same shape")
+        if p.size == 0:
+            z = np.zeros(x.size)
+            return z, z.copy(), z.copy()
+        ky, kpy = self._ky(y), self._ky(p.y)
+        st, ix = self._pairs(x, ky, np.zeros(x.size), p.x, kpy, p.smoothing_length, 2.0)
+        vals = np.ascontiguousarray(np.column_stack((p.vx, p.vy)))
+        h, mean = point_interpolate(
+            st, ix, x, ky, p.x, kpy, self._km(p), p.height, p.smoothing_length, vals, *self._kper
+        )
+        return h, mean[:, 0].copy(), mean[:, 1].copy()
+
     def set_pore_pressure(self, basal_excess, mean_excess):
         """Set the per-solid-particle excess pore pressure (Pa), basal and depth-averaged.
 
@@ -407,6 +459,22 @@ class SPHTwoPhaseFlow(Component):
             raise ValueError("pore pressures must be finite")
         self._dp_b = b.copy()
         self._dp_mean = m.copy()
+        self._update_cache()
+
+    def set_particle_velocity(self, phase: str, vx, vy):
+        """Set the velocity (m/s) of every particle of ``phase`` ("solid" or "water").
+
+        ``vx`` and ``vy`` are scalars or arrays with one value per particle.
+        """
+        if phase not in ("solid", "water"):
+            raise ValueError(f"phase must be 'solid' or 'water', got {phase!r}")
+        p = self._s if phase == "solid" else self._w
+        vx = np.broadcast_to(np.asarray(vx, dtype=np.float64), (p.size,))
+        vy = np.broadcast_to(np.asarray(vy, dtype=np.float64), (p.size,))
+        if not (np.all(np.isfinite(vx)) and np.all(np.isfinite(vy))):
+            raise ValueError("velocities must be finite")
+        p.vx = np.ascontiguousarray(vx, dtype=np.float64).copy()
+        p.vy = np.ascontiguousarray(vy, dtype=np.float64).copy()
         self._update_cache()
 
     @property
@@ -459,8 +527,18 @@ class SPHTwoPhaseFlow(Component):
 
     # ------------------------------------------------------------- internals
     def _pairs(self, tx, ty, tell, sx, sy, sell, rscale):
-        lmax = max(float(tell.max()) if tell.size else 0.0, float(sell.max()) if sell.size else 0.0)
-        rad = rscale * max(lmax, 1e-12)
+        """Pair list (targets -> sources) with cells sized for the typical smoothing length."""
+        ells = sell if sell.size else tell
+        ref = float(np.percentile(ells, 90.0)) if ells.size else 0.0
+        rad = rscale * max(ref, 1e-12)
+        # never more than a few cells per particle (bounding boxes can be large)
+        if not (self._perx and self._kper[1] > 0.0):
+            allx = (tx.min(), tx.max(), sx.min(), sx.max()) if sx.size and tx.size else (0, 0)
+            ally = (ty.min(), ty.max(), sy.min(), sy.max()) if sy.size and ty.size else (0, 0)
+            span = max(max(allx) - min(allx), 1e-12) * max(max(ally) - min(ally), 1e-12)
+            ncell_max = 4.0 * (tx.size + sx.size) + 1024.0
+            if span / (rad * rad) > ncell_max:
+                rad = math.sqrt(span / ncell_max)
         if self._perx:
             ncx = max(1, int(self._period_x // rad))
             cellx = self._period_x / ncx
@@ -471,9 +549,9 @@ class SPHTwoPhaseFlow(Component):
             xmin = lo - 1e-9 * rad
             ncx = int((hi - xmin) // rad) + 1
             cellx = rad
-        if self._pery:
-            ncy = max(1, int(self._period_y // rad))
-            celly = self._period_y / ncy
+        if self._kper[1] > 0.0:
+            ncy = max(1, int(self._kper[1] // rad))
+            celly = self._kper[1] / ncy
             ymin = self._ymin
         else:
             lo = min(ty.min() if ty.size else 0.0, sy.min() if sy.size else 0.0)
@@ -494,10 +572,18 @@ class SPHTwoPhaseFlow(Component):
             celly,
             ncx,
             ncy,
-            self._period_x,
-            self._period_y,
+            self._kper[0],
+            self._kper[1],
             rscale,
         )
+
+    def _ky(self, y):
+        """y coordinates as the kernels see them (all zero in 1-D mode)."""
+        return np.zeros_like(y) if self._dim == 1 else y
+
+    def _km(self, p):
+        """SPH masses: volumes (m3) in 2-D, volumes per strip width (m2) in 1-D."""
+        return p.volume / self._period_y if self._dim == 1 else p.volume
 
     def _wrapped(self, x, y):
         if self._perx:
@@ -532,44 +618,48 @@ class SPHTwoPhaseFlow(Component):
         lo = np.maximum(ell_prev / skin, self._ell_floor)
         hi = np.minimum(ell_prev * skin, self._ell_cap)
         hi = np.maximum(hi, lo)
+        y = self._ky(y)
         st, ix = self._pairs(x, y, hi, x, y, hi, 2.0)
-        h, ell = height_newton(
+        h, ell, om = height_newton(
             st,
             ix,
             x,
             y,
-            p.volume,
+            self._km(p),
             h_prev,
-            self._kappa,
+            self._kappa_eff,
             lo,
             hi,
-            self._period_x,
-            self._period_y,
+            self._kper[0],
+            self._kper[1],
             2,
             1e-6,
+            self._kper[2],
         )
-        return h, ell
+        return h, ell, om
 
     def _evaluate(self, xs, ys, vsx, vsy, xw, yw, vwx, vwy, hs0, ells0, hw0, ellw0):
         """All explicit accelerations and per-particle data at one stage."""
         s, w = self._s, self._w
         data = {}
-        hs, ells = self._heights(s, xs, ys, hs0, ells0) if s.size else (np.zeros(0), np.zeros(0))
-        hw, ellw = self._heights(w, xw, yw, hw0, ellw0) if w.size else (np.zeros(0), np.zeros(0))
-        per = (self._period_x, self._period_y)
+        e = np.zeros(0)
+        hs, ells, oms = self._heights(s, xs, ys, hs0, ells0) if s.size else (e, e, e)
+        hw, ellw, omw = self._heights(w, xw, yw, hw0, ellw0) if w.size else (e, e, e)
+        per = self._kper
+        kys, kyw = self._ky(ys), self._ky(yw)
         if s.size and w.size:
-            sw = self._pairs(xs, ys, ells, xw, yw, ellw, 2.0)
-            ws = self._pairs(xw, yw, ellw, xs, ys, ells, 2.0)
-            hw_at_s = cross_height(sw[0], sw[1], xs, ys, ells, xw, yw, w.volume, ellw, *per)
-            hs_at_w = cross_height(ws[0], ws[1], xw, yw, ellw, xs, ys, s.volume, ells, *per)
+            sw = self._pairs(xs, kys, ells, xw, kyw, ellw, 2.0)
+            ws = self._pairs(xw, kyw, ellw, xs, kys, ells, 2.0)
+            hw_at_s = cross_height(sw[0], sw[1], xs, kys, ells, xw, kyw, self._km(w), ellw, *per)
+            hs_at_w = cross_height(ws[0], ws[1], xw, kyw, ellw, xs, kys, self._km(s), ells, *per)
         else:
             sw = ws = None
             hw_at_s = np.zeros(s.size)
             hs_at_w = np.zeros(w.size)
         tl, nmin, sr = self._two_layer, self._n_min, self._s_r
-        for key, p, x, y, vx, vy, hp, ell, hc, pairs_cross in (
-            ("s", s, xs, ys, vsx, vsy, hs, ells, hw_at_s, sw),
-            ("w", w, xw, yw, vwx, vwy, hw, ellw, hs_at_w, ws),
+        for key, p, x, y, ky, vx, vy, hp, ell, om, hc, pairs_cross in (
+            ("s", s, xs, ys, kys, vsx, vsy, hs, ells, oms, hw_at_s, sw),
+            ("w", w, xw, yw, kyw, vwx, vwy, hw, ellw, omw, hs_at_w, ws),
         ):
             if p.size == 0:
                 data[key] = None
@@ -585,11 +675,11 @@ class SPHTwoPhaseFlow(Component):
                         pairs_cross[0],
                         pairs_cross[1],
                         xw,
-                        yw,
+                        kyw,
                         ellw,
                         xs,
-                        ys,
-                        s.volume,
+                        kys,
+                        self._km(s),
                         hs,
                         ells,
                         vals,
@@ -602,17 +692,18 @@ class SPHTwoPhaseFlow(Component):
                 key == "s", n, alpha, h, bed["g_n"], dpm, self._rho_s, self._rho_w, sr
             )
             c = np.sqrt(np.maximum(bed["g_n"] * h, 0.0))
-            st, ix = self._pairs(x, y, ell, x, y, ell, 2.0)
+            st, ix = self._pairs(x, ky, ell, x, ky, ell, 2.0)
             fx, fy = momentum_sum(
                 st,
                 ix,
                 x,
-                y,
+                ky,
                 vx,
                 vy,
-                p.volume,
+                self._km(p),
                 hp,
                 ell,
+                om,
                 pc,
                 fc,
                 n,
@@ -656,6 +747,7 @@ class SPHTwoPhaseFlow(Component):
                 ax=ax,
                 ay=ay,
                 speed3=speed3,
+                pairs=(st, ix),
                 **bed,
             )
         data["sw"], data["ws"] = sw, ws
@@ -696,12 +788,28 @@ class SPHTwoPhaseFlow(Component):
         x0 = [s.x.copy(), s.y.copy(), w.x.copy(), w.y.copy()]
         v0 = [s.vx.copy(), s.vy.copy(), w.vx.copy(), w.vy.copy()]
         d1 = self._cache
+        f_s = self._friction(d1)
+        # friction of moving solids, frozen along their direction, enters the RK
+        # stage states (not the mean explicit acceleration handed to the interaction)
+        sp = np.sqrt(v0[0] ** 2 + v0[1] ** 2)
+        moving = sp > 1e-9
+        fq = np.zeros(ns)
+        if ns:
+            ex = np.where(moving, v0[0] / np.where(moving, sp, 1.0), 0.0)
+            ey = np.where(moving, v0[1] / np.where(moving, sp, 1.0), 0.0)
+            q = np.sqrt(1.0 + (d1["s"]["bx"] * ex + d1["s"]["by"] * ey) ** 2)
+            fq = np.where(moving, f_s / q, 0.0)
+            # never let the frozen friction reverse the motion within a stage
+            fq = np.minimum(fq, sp / dt)
+            fric = [-fq * ex, -fq * ey, np.zeros(nw), np.zeros(nw)]
+        else:
+            fric = [np.zeros(0), np.zeros(0), np.zeros(nw), np.zeros(nw)]
         a1 = [*self._acc(d1, "s", ns), *self._acc(d1, "w", nw)]
         hl = [s.height, s.smoothing_length, w.height, w.smoothing_length]
 
         def stage(c, vst, ast, d_prev):
             xs = [x0[i] + c * dt * vst[i] for i in range(4)]
-            vs = [v0[i] + c * dt * ast[i] for i in range(4)]
+            vs = [v0[i] + c * dt * (ast[i] + fric[i]) for i in range(4)]
             hs0 = d_prev["s"]["hp"] if d_prev["s"] is not None else hl[0]
             es0 = d_prev["s"]["ell"] if d_prev["s"] is not None else hl[1]
             hw0 = d_prev["w"]["hp"] if d_prev["w"] is not None else hl[2]
@@ -716,16 +824,15 @@ class SPHTwoPhaseFlow(Component):
             v3, a3, d3 = stage(0.5, v2, a2, d2)
             v4, a4, _ = stage(1.0, v3, a3, d3)
             x_rk = [x0[i] + dt / 6.0 * (v0[i] + 2 * v2[i] + 2 * v3[i] + v4[i]) for i in range(4)]
-            v_rk = [v0[i] + dt / 6.0 * (a1[i] + 2 * a2[i] + 2 * a3[i] + a4[i]) for i in range(4)]
+            abar = [(a1[i] + 2 * a2[i] + 2 * a3[i] + a4[i]) / 6.0 for i in range(4)]
         else:
             v2, a2, _ = stage(0.5, v0, a1, d1)
             x_rk = [x0[i] + dt * v2[i] for i in range(4)]
-            v_rk = [v0[i] + dt * a2[i] for i in range(4)]
-        abar = [(v_rk[i] - v0[i]) / dt for i in range(4)]
-        vs1, vsb, held, vw1, vwb = self._interaction(d1, v0, abar, dt)
-        # positions: RK4 positions corrected by the interaction's mean-velocity change
-        xs_new = x_rk[0] + dt * (vsb[:, 0] - (v0[0] + 0.5 * dt * abar[0]))
-        ys_new = x_rk[1] + dt * (vsb[:, 1] - (v0[1] + 0.5 * dt * abar[1]))
+            abar = list(a2)
+        vs1, vsb, held, vw1, vwb = self._interaction(d1, v0, abar, f_s, dt)
+        # positions: RK positions corrected by the interaction's mean-velocity change
+        xs_new = x_rk[0] + dt * (vsb[:, 0] - (v0[0] + 0.5 * dt * (abar[0] + fric[0])))
+        ys_new = x_rk[1] + dt * (vsb[:, 1] - (v0[1] + 0.5 * dt * (abar[1] + fric[1])))
         xs_new[held] = x0[0][held]
         ys_new[held] = x0[1][held]
         xw_new = x_rk[2] + dt * (vwb[:, 0] - (v0[2] + 0.5 * dt * abar[2]))
@@ -736,10 +843,36 @@ class SPHTwoPhaseFlow(Component):
         self._apply_boundaries("w", x0[2], x0[3], xw_new, yw_new, vw1)
         self._update_cache()
 
-    def _interaction(self, d, v0, abar, dt):
+    def _friction(self, d):
+        """Coulomb friction deceleration of each solid particle (m/s2, along the bed)."""
+        ns = self._s.size
+        if ns == 0:
+            return np.zeros(0)
+        ds = d["s"]
+        _, _, _, rhop = densities(ds["n"], ds["alpha"], self._rho_s, self._rho_w, self._s_r)
+        return coulomb_deceleration(
+            np.full(ns, self._tan_phi),
+            rhop,
+            ds["g_n"],
+            ds["h"],
+            self._dp_b,
+            ds["sf"],
+            self._rho_s,
+            ds["hp"],
+        )
+
+    def _interaction(self, d, v0, abar, f_s, dt):
+        """Exact drag and Coulomb stopping, per particle (see kernels.interaction).
+
+        The other phase's velocity and acceleration at a particle are taken as
+        the particle's own values plus the difference of the two phases'
+        Shepard interpolants at its position, both with the particle's kernel:
+        smoothing errors then cancel, so two phases that move together see no
+        relative velocity and stay together.
+        """
         s, w = self._s, self._w
         ns, nw = s.size, w.size
-        per = (self._period_x, self._period_y)
+        per = self._kper
         rs, rw, g = self._rho_s, self._rho_w, self._g
         eps = 1e-9
         vs1 = np.zeros((ns, 2))
@@ -747,54 +880,84 @@ class SPHTwoPhaseFlow(Component):
         held = np.zeros(ns, dtype=bool)
         vw1 = np.zeros((nw, 2))
         vwb = np.zeros((nw, 2))
-        f_s = np.zeros(ns)
-        if ns:
-            ds = d["s"]
-            _, _, _, rhop = densities(ds["n"], ds["alpha"], rs, rw, self._s_r)
-            f_s = coulomb_deceleration(
-                np.full(ns, self._tan_phi),
-                rhop,
-                ds["g_n"],
-                ds["h"],
-                self._dp_b,
-                ds["sf"],
-                rs,
+        own_s = np.ascontiguousarray(np.column_stack((v0[0], v0[1], abar[0], abar[1], f_s)))
+        own_w = np.ascontiguousarray(np.column_stack((v0[2], v0[3], abar[2], abar[3])))
+        kys, kyw = self._ky(s.y), self._ky(w.y)
+        if ns and nw:
+            ds, dw = d["s"], d["w"]
+            sm_ss = shepard(
+                *ds["pairs"],
+                s.x,
+                kys,
+                ds["ell"],
+                s.x,
+                kys,
+                self._km(s),
                 ds["hp"],
-            )
+                ds["ell"],
+                own_s,
+                *per,
+            )[0]
+            sm_ws = shepard(
+                *d["sw"],
+                s.x,
+                kys,
+                ds["ell"],
+                w.x,
+                kyw,
+                self._km(w),
+                dw["hp"],
+                dw["ell"],
+                own_w,
+                *per,
+            )[0]
+            sm_ww = shepard(
+                *dw["pairs"],
+                w.x,
+                kyw,
+                dw["ell"],
+                w.x,
+                kyw,
+                self._km(w),
+                dw["hp"],
+                dw["ell"],
+                own_w,
+                *per,
+            )[0]
+            sm_sw = shepard(
+                *d["ws"],
+                w.x,
+                kyw,
+                dw["ell"],
+                s.x,
+                kys,
+                self._km(s),
+                ds["hp"],
+                ds["ell"],
+                own_s,
+                *per,
+            )[0]
+            # other phase at solid particles, and at water particles
+            w_at_s = own_s[:, :4] + (sm_ws - sm_ss[:, :4])
+            s_at_w = own_w + (sm_sw[:, :4] - sm_ww)
+            f_at_w = np.ascontiguousarray(sm_sw[:, 4])
+        else:
+            w_at_s = np.zeros((ns, 4))
+            s_at_w = np.zeros((nw, 4))
+            f_at_w = np.zeros(nw)
         if ns:
             ds = d["s"]
-            if nw:
-                vals = np.ascontiguousarray(np.column_stack((v0[2], v0[3], abar[2], abar[3])))
-                sw = d["sw"]
-                wv, _ = shepard(
-                    sw[0],
-                    sw[1],
-                    s.x,
-                    s.y,
-                    ds["ell"],
-                    w.x,
-                    w.y,
-                    w.volume,
-                    d["w"]["hp"],
-                    d["w"]["ell"],
-                    vals,
-                    *per,
-                )
-            else:
-                wv = np.zeros((ns, 4))
             hw_at = ds["hcross"]
             c = drag_coefficient(ds["n"], hw_at, rs, rw, g, self._vt, self._m_exp)
-            vs_arr = np.ascontiguousarray(np.column_stack((v0[0], v0[1])))
-            as_arr = np.ascontiguousarray(np.column_stack((abar[0], abar[1])))
             vs1, vsb, held = interaction_update(
                 True,
                 rs * ds["hp"],
                 rw * hw_at,
                 c,
-                vs_arr,
-                np.ascontiguousarray(wv[:, :2]),
-                as_arr,
-                np.ascontiguousarray(wv[:, 2:]),
+                np.ascontiguousarray(own_s[:, :2]),
+                np.ascontiguousarray(w_at_s[:, :2]),
+                np.ascontiguousarray(own_s[:, 2:4]),
+                np.ascontiguousarray(w_at_s[:, 2:4]),
                 f_s,
                 ds["bx"],
                 ds["by"],
@@ -803,39 +966,17 @@ class SPHTwoPhaseFlow(Component):
             )
         if nw:
             dw = d["w"]
-            if ns:
-                vals = np.ascontiguousarray(np.column_stack((v0[0], v0[1], abar[0], abar[1], f_s)))
-                ws = d["ws"]
-                sv, _ = shepard(
-                    ws[0],
-                    ws[1],
-                    w.x,
-                    w.y,
-                    dw["ell"],
-                    s.x,
-                    s.y,
-                    s.volume,
-                    d["s"]["hp"],
-                    d["s"]["ell"],
-                    vals,
-                    *per,
-                )
-            else:
-                sv = np.zeros((nw, 5))
-            hs_at = dw["hcross"]
             c = drag_coefficient(dw["n"], dw["hp"], rs, rw, g, self._vt, self._m_exp)
-            vw_arr = np.ascontiguousarray(np.column_stack((v0[2], v0[3])))
-            aw_arr = np.ascontiguousarray(np.column_stack((abar[2], abar[3])))
             vw1, vwb, _ = interaction_update(
                 False,
-                rs * hs_at,
+                rs * dw["hcross"],
                 rw * dw["hp"],
                 c,
-                np.ascontiguousarray(sv[:, :2]),
-                vw_arr,
-                np.ascontiguousarray(sv[:, 2:4]),
-                aw_arr,
-                np.ascontiguousarray(sv[:, 4]),
+                np.ascontiguousarray(s_at_w[:, :2]),
+                np.ascontiguousarray(own_w[:, :2]),
+                np.ascontiguousarray(s_at_w[:, 2:4]),
+                np.ascontiguousarray(own_w[:, 2:4]),
+                f_at_w,
                 dw["bx"],
                 dw["by"],
                 dt,

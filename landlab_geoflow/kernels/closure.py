@@ -3,7 +3,8 @@
 Given the partial heights h_s and h_w at a point, return porosity n, the
 relative height alpha of the saturated layer, the total height h and the air
 height h_a; and the layer densities. ``two_layer = False`` gives the paper's
-"previous model": alpha = 1 and n = h_w / (h_s + h_w) unclamped.
+"previous model": alpha = 1 and n = h_w / (h_s + h_w) unclamped (a mass with
+no water at all has alpha = 0 in both models: no water table, no buoyancy).
 
 Examples
 --------
@@ -27,6 +28,8 @@ def closure_point(hs, hw, two_layer, n_min, s_r):
         return 1.0, 1.0, max(hw, 0.0), 0.0
     if hw <= 0.0:
         hw = 0.0
+        if not two_layer:  # dry mass in the previous model: no water table
+            return 0.0, 0.0, hs, 0.0
     n_raw = hw / (hs + hw)
     if not two_layer or n_raw >= n_min:
         return n_raw, 1.0, hs + hw, 0.0

@@ -11,11 +11,12 @@ Per unit base area, with compressive-positive magnitudes::
 
 discretised as (h_a: the phase's own SPH height)::
 
-    a_i = - sum_j m_j [P_i/h_i^2 grad_i W(r, l_i) + P_j/h_j^2 grad_i W(r, l_j)]
+    a_i = - sum_j m_j [P_i/(O_i h_i^2) grad_i W(r, l_i) + P_j/(O_j h_j^2) grad_i W(r, l_j)]
           -/+ (F_i/h_i) sum_j (m_j/h_j)(n_j - n_i) grad_i W(r, lbar)
           - sum_j m_j Pi^AV_ij grad_i W(r, lbar)
 
-with the Lax-Friedrichs artificial viscosity of Ata & Soulaimani (as in PySPH's
+where O is the grad-h factor of the variable smoothing length, and with the
+Lax-Friedrichs artificial viscosity of Ata & Soulaimani (as in PySPH's
 shallow-water scheme) between approaching particles of the same phase only.
 """
 
@@ -51,19 +52,21 @@ def pressure_coefficients(is_solid, n, alpha, h, g_n, dp_mean, rho_s, rho_w, s_r
 
 
 @njit(cache=True, parallel=True)
-def momentum_sum(start, index, x, y, vx, vy, m, hp, ell, p, f, n, sign_n, c, av, px, py):
+def momentum_sum(start, index, x, y, vx, vy, m, hp, ell, om, p, f, n, sign_n, c, av, px, py, dim):
     """SPH pressure, porosity-gradient and viscous accelerations of one phase.
 
     Parameters
     ----------
     start, index : pair list of the phase with itself
     x, y, vx, vy, m, hp, ell : particle arrays (hp: the phase's SPH height)
+    om : grad-h factors Omega (from the height iteration; 1 = plain form)
     p, f : pressure coefficients from :func:`pressure_coefficients`
     n : porosity at the particles
     sign_n : -1.0 for the solid, +1.0 for the water
     c : wave speed sqrt(g_n h) at the particles (for the viscosity)
     av : artificial viscosity coefficient (0 switches it off)
     px, py : periods (0 = not periodic)
+    dim : 1 or 2 (kernel dimension)
 
     Returns
     -------
@@ -75,7 +78,7 @@ def momentum_sum(start, index, x, y, vx, vy, m, hp, ell, p, f, n, sign_n, c, av,
     for i in prange(nn):
         if hp[i] <= 0.0:
             continue
-        pi_h2 = p[i] / (hp[i] * hp[i])
+        pi_h2 = p[i] / (om[i] * hp[i] * hp[i])
         sx = 0.0
         sy = 0.0
         gx = 0.0
@@ -91,10 +94,10 @@ def momentum_sum(start, index, x, y, vx, vy, m, hp, ell, p, f, n, sign_n, c, av,
                 continue
             r = math.sqrt(r2)
             lbar = 0.5 * (ell[i] + ell[j])
-            gi = dwdr_cubic(r, ell[i]) / r
-            gj = dwdr_cubic(r, ell[j]) / r
-            gb = dwdr_cubic(r, lbar) / r
-            coef = m[j] * (pi_h2 * gi + p[j] / (hp[j] * hp[j]) * gj)
+            gi = dwdr_cubic(r, ell[i], dim) / r
+            gj = dwdr_cubic(r, ell[j], dim) / r
+            gb = dwdr_cubic(r, lbar, dim) / r
+            coef = m[j] * (pi_h2 * gi + p[j] / (om[j] * hp[j] * hp[j]) * gj)
             dn = m[j] / hp[j] * (n[j] - n[i]) * gb
             visc = 0.0
             if av > 0.0:

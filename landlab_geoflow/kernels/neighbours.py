@@ -25,22 +25,32 @@ def min_image(d, period):
     return d
 
 
+@njit(cache=True, inline="always")
+def _cell_of(xv, yv, xmin, ymin, cellx, celly, ncx, ncy, px, py):
+    fx = (xv - xmin) / cellx
+    fy = (yv - ymin) / celly
+    cx = int(math.floor(fx)) if fx == fx else 0
+    cy = int(math.floor(fy)) if fy == fy else 0
+    if px > 0.0:
+        cx %= ncx
+    if py > 0.0:
+        cy %= ncy
+    cx = min(max(cx, 0), ncx - 1)
+    cy = min(max(cy, 0), ncy - 1)
+    return cx, cy
+
+
 @njit(cache=True)
-def _bin(x, y, xmin, ymin, cellx, celly, ncx, ncy, px, py):
+def _bin(x, y, ell, xmin, ymin, cellx, celly, ncx, ncy, px, py):
     n = x.shape[0]
     cell_of = np.empty(n, dtype=np.int64)
+    cellmax = np.zeros(ncx * ncy)
     for k in range(n):
-        fx = (x[k] - xmin) / cellx
-        fy = (y[k] - ymin) / celly
-        cx = int(math.floor(fx)) if fx == fx else 0
-        cy = int(math.floor(fy)) if fy == fy else 0
-        if px > 0.0:
-            cx %= ncx
-        if py > 0.0:
-            cy %= ncy
-        cx = min(max(cx, 0), ncx - 1)
-        cy = min(max(cy, 0), ncy - 1)
-        cell_of[k] = cy * ncx + cx
+        cx, cy = _cell_of(x[k], y[k], xmin, ymin, cellx, celly, ncx, ncy, px, py)
+        c = cy * ncx + cx
+        cell_of[k] = c
+        if ell[k] > cellmax[c]:
+            cellmax[c] = ell[k]
     count = np.zeros(ncx * ncy + 1, dtype=np.int64)
     for k in range(n):
         count[cell_of[k] + 1] += 1
@@ -52,17 +62,43 @@ def _bin(x, y, xmin, ymin, cellx, celly, ncx, ncy, px, py):
         c = cell_of[k]
         order[fill[c]] = k
         fill[c] += 1
-    return count, order
+    return count, order, cellmax
 
 
 @njit(cache=True)
-def _cell_range(c, nc, periodic):
+def _cell_range(c, nc, periodic, rings):
     """Range of neighbour cells along one axis, each cell once (wrap with % nc)."""
     if periodic:
-        if nc < 3:
+        if 2 * rings + 1 >= nc:
             return 0, nc
-        return c - 1, c + 2
-    return max(c - 1, 0), min(c + 1, nc - 1) + 1
+        return c - rings, c + rings + 1
+    return max(c - rings, 0), min(c + rings, nc - 1) + 1
+
+
+@njit(cache=True)
+def _reach(cellmax, cell, ncx, ncy, perx, pery, radius_scale):
+    """Rings each cell must scan to see every source whose support reaches into it.
+
+    A source cell whose largest smoothing length l needs R = ceil(radius_scale l /
+    cell) rings lifts the requirement of every cell within R rings of it to R.
+    """
+    need = np.ones(ncx * ncy, dtype=np.int64)
+    for cy in range(ncy):
+        for cx in range(ncx):
+            lc = cellmax[cy * ncx + cx]
+            r = int(math.ceil(radius_scale * lc / cell)) if lc > 0.0 else 1
+            if r <= 1:
+                continue
+            ax0, ax1 = _cell_range(cx, ncx, perx, r)
+            ay0, ay1 = _cell_range(cy, ncy, pery, r)
+            for ay in range(ay0, ay1):
+                cyy = ay % ncy if pery else ay
+                for ax in range(ax0, ax1):
+                    cxx = ax % ncx if perx else ax
+                    c = cyy * ncx + cxx
+                    if need[c] < r:
+                        need[c] = r
+    return need
 
 
 @njit(cache=True, parallel=True)
@@ -78,9 +114,12 @@ def build_pairs(
     sx, sy, sell : ndarray
         Source positions and smoothing lengths (may be the target arrays).
     xmin, ymin, cellx, celly : float
-        Cell grid origin and cell sides (each >= radius_scale * max smoothing length).
+        Cell grid origin and cell sides. Any cell size works: each target scans
+        as many rings of cells as the largest smoothing length nearby needs, so
+        cells of the typical support keep the search linear even when a few
+        front particles have long smoothing lengths.
     ncx, ncy : int
-        Number of cells per axis (for a periodic axis, ``ncx * cell`` is the period).
+        Number of cells per axis (for a periodic axis, ``ncx * cellx`` is the period).
     px, py : float
         Periods (0 = not periodic).
     radius_scale : float
@@ -93,8 +132,10 @@ def build_pairs(
         Source indices; row i is ``index[start[i]:start[i+1]]``, in cell order.
     """
     nt = tx.shape[0]
-    start_c, order = _bin(sx, sy, xmin, ymin, cellx, celly, ncx, ncy, px, py)
+    start_c, order, cellmax = _bin(sx, sy, sell, xmin, ymin, cellx, celly, ncx, ncy, px, py)
     counts = np.zeros(nt + 1, dtype=np.int64)
+    cell = min(cellx, celly)
+    need = _reach(cellmax, cell, ncx, ncy, px > 0.0, py > 0.0, radius_scale)
     for i in prange(nt):
         counts[i + 1] = _scan(
             i,
@@ -115,6 +156,8 @@ def build_pairs(
             radius_scale,
             start_c,
             order,
+            need,
+            cell,
             counts,
             False,
             0,
@@ -142,6 +185,8 @@ def build_pairs(
             radius_scale,
             start_c,
             order,
+            need,
+            cell,
             index,
             True,
             counts[i],
@@ -169,28 +214,23 @@ def _scan(
     radius_scale,
     start_c,
     order,
+    need,
+    cell,
     out,
     write,
     offset,
 ):
     xi, yi, li = tx[i], ty[i], tell[i]
-    fx = (xi - xmin) / cellx
-    fy = (yi - ymin) / celly
-    cx = int(math.floor(fx)) if fx == fx else 0
-    cy = int(math.floor(fy)) if fy == fy else 0
-    if px > 0.0:
-        cx %= ncx
-    if py > 0.0:
-        cy %= ncy
-    cx = min(max(cx, 0), ncx - 1)
-    cy = min(max(cy, 0), ncy - 1)
-    ax0, ax1 = _cell_range(cx, ncx, px > 0.0)
-    ay0, ay1 = _cell_range(cy, ncy, py > 0.0)
+    cx, cy = _cell_of(xi, yi, xmin, ymin, cellx, celly, ncx, ncy, px, py)
+    perx, pery = px > 0.0, py > 0.0
+    rings = max(int(math.ceil(radius_scale * li / cell)), need[cy * ncx + cx], 1)
+    ax0, ax1 = _cell_range(cx, ncx, perx, rings)
+    ay0, ay1 = _cell_range(cy, ncy, pery, rings)
     k = 0
     for ay in range(ay0, ay1):
-        cyy = ay % ncy if (py > 0.0) else ay
+        cyy = ay % ncy if pery else ay
         for ax in range(ax0, ax1):
-            cxx = ax % ncx if (px > 0.0) else ax
+            cxx = ax % ncx if perx else ax
             c = cyy * ncx + cxx
             for m in range(start_c[c], start_c[c + 1]):
                 j = order[m]

@@ -1,15 +1,15 @@
-"""SPH smoothing kernel in 2-D (cubic B-spline, Monaghan & Lattanzio 1985), support 2l.
+"""SPH smoothing kernel (cubic B-spline, Monaghan & Lattanzio 1985), support 2l, in 1-D or 2-D.
 
 ``W(r, l) = sigma [1 - 1.5 q^2 + 0.75 q^3]`` for ``0 <= q < 1``,
-``sigma 0.25 (2 - q)^3`` for ``1 <= q < 2`` and 0 beyond, with ``q = r / l`` and
-``sigma = 10 / (7 pi l^2)`` (model-spec §7.1).
+``sigma 0.25 (2 - q)^3`` for ``1 <= q < 2`` and 0 beyond, with ``q = r / l``,
+``sigma_1 = 2 / (3 l)`` and ``sigma_2 = 10 / (7 pi l^2)`` (model-spec §7.1).
 
 Examples
 --------
 >>> import math
->>> round(w_cubic(0.0, 1.0) * 7 * math.pi / 10, 12)
-1.0
->>> w_cubic(2.0, 1.0), dwdr_cubic(0.0, 1.0)
+>>> round(w_cubic(0.0, 1.0, 2) * 7 * math.pi / 10, 12), round(w_cubic(0.0, 1.0, 1) * 1.5, 12)
+(1.0, 1.0)
+>>> w_cubic(2.0, 1.0, 2), dwdr_cubic(0.0, 1.0, 2)
 (0.0, 0.0)
 """
 
@@ -19,13 +19,19 @@ from numba import njit
 
 SUPPORT = 2.0  # kernel support radius in smoothing lengths
 _SIG2 = 10.0 / (7.0 * math.pi)
+_SIG1 = 2.0 / 3.0
 
 
 @njit(cache=True, inline="always")
-def w_cubic(r, ell):
-    """Kernel value W(r, l) (1/m^2)."""
+def _sigma(ell, dim):
+    return _SIG1 / ell if dim == 1 else _SIG2 / (ell * ell)
+
+
+@njit(cache=True, inline="always")
+def w_cubic(r, ell, dim):
+    """Kernel value W(r, l) (1/m^dim)."""
     q = r / ell
-    s = _SIG2 / (ell * ell)
+    s = _sigma(ell, dim)
     if q < 1.0:
         return s * (1.0 - 1.5 * q * q + 0.75 * q * q * q)
     if q < 2.0:
@@ -35,10 +41,10 @@ def w_cubic(r, ell):
 
 
 @njit(cache=True, inline="always")
-def dwdr_cubic(r, ell):
-    """Radial derivative dW/dr (1/m^3); zero at r = 0."""
+def dwdr_cubic(r, ell, dim):
+    """Radial derivative dW/dr (1/m^(dim+1)); zero at r = 0."""
     q = r / ell
-    s = _SIG2 / (ell * ell * ell)
+    s = _sigma(ell, dim) / ell
     if q < 1.0:
         return s * (-3.0 * q + 2.25 * q * q)
     if q < 2.0:

@@ -16,8 +16,8 @@ from .sph_kernel import dwdr_cubic, w_cubic
 
 
 @njit(cache=True, parallel=True)
-def height_newton(start, index, x, y, m, h, kappa, ell_lo, ell_hi, px, py, iters, tol):
-    """Heights h_i = sum_j m_j W(r_ij, l_i) with l_i = kappa (m_i / h_i)^(1/2).
+def height_newton(start, index, x, y, m, h, kappa, ell_lo, ell_hi, px, py, iters, tol, dim):
+    """Heights h_i = sum_j m_j W(r_ij, l_i) with l_i = kappa (m_i / h_i)^(1/dim).
 
     Rodriguez-Paz & Bonet (2005) Newton iteration on the coupled height and
     smoothing length, starting from ``h`` (the previous values), at most
@@ -28,16 +28,20 @@ def height_newton(start, index, x, y, m, h, kappa, ell_lo, ell_hi, px, py, iters
 
     Returns
     -------
-    h, ell : ndarray
+    h, ell, omega : ndarray
+        Heights, smoothing lengths and the grad-h factor
+        ``Omega_i = alpha_i / (dim h_i)`` with ``alpha_i = -sum_j m_j r_ij dW/dr``
+        (1 for a uniform lattice with constant smoothing length).
     """
     n = x.shape[0]
     h_out = np.empty(n)
     ell_out = np.empty(n)
+    om_out = np.empty(n)
     for i in prange(n):
         lo = ell_lo[i]
         hi_l = ell_hi[i]
         hi = h[i] if h[i] > 0.0 else m[i] / (lo * lo)
-        li = min(max(kappa * math.sqrt(m[i] / hi), lo), hi_l)
+        li = min(max(kappa * (m[i] / hi) ** (1.0 / dim), lo), hi_l)
         for _ in range(iters):
             s = 0.0
             a = 0.0
@@ -46,38 +50,50 @@ def height_newton(start, index, x, y, m, h, kappa, ell_lo, ell_hi, px, py, iters
                 dx = min_image(x[i] - x[j], px)
                 dy = min_image(y[i] - y[j], py)
                 r = math.sqrt(dx * dx + dy * dy)
-                s += m[j] * w_cubic(r, li)
-                a -= m[j] * r * dwdr_cubic(r, li)
+                s += m[j] * w_cubic(r, li, dim)
+                a -= m[j] * r * dwdr_cubic(r, li, dim)
             res = hi - s
             clamped = li <= lo or li >= hi_l
             if clamped:
                 hi = s
             else:
-                den = 2.0 * res + a
+                den = dim * res + a
                 if den > 0.0:
-                    hi = hi * (1.0 - 2.0 * res / den)
+                    hi = hi * (1.0 - dim * res / den)
                 else:
                     hi = s
-            li_new = min(max(kappa * math.sqrt(m[i] / hi), lo), hi_l)
+            li_new = min(max(kappa * (m[i] / hi) ** (1.0 / dim), lo), hi_l)
             done = abs(res) < tol * hi
             li = li_new
             if done:
                 break
         # final consistent summation with the final length
         s = 0.0
+        a = 0.0
         for p in range(start[i], start[i + 1]):
             j = index[p]
             dx = min_image(x[i] - x[j], px)
             dy = min_image(y[i] - y[j], py)
-            s += m[j] * w_cubic(math.sqrt(dx * dx + dy * dy), li)
+            r = math.sqrt(dx * dx + dy * dy)
+            s += m[j] * w_cubic(r, li, dim)
+            a -= m[j] * r * dwdr_cubic(r, li, dim)
         h_out[i] = s
         ell_out[i] = li
-    return h_out, ell_out
+        om = a / (dim * s) if s > 0.0 else 1.0
+        clamped = li <= lo or li >= hi_l
+        om_out[i] = 1.0 if clamped else min(max(om, 0.2), 5.0)
+    return h_out, ell_out, om_out
 
 
 @njit(cache=True, parallel=True)
-def cross_height(start, index, xt, yt, ellt, xs, ys, ms, ells, px, py):
-    """Height of the source phase at target points: sum_k m_k W(r_ik, (l_i + l_k) / 2)."""
+def cross_height(start, index, xt, yt, ellt, xs, ys, ms, ells, px, py, dim):
+    """Height of the source phase at target points: sum_k m_k W(r_ik, l_i).
+
+    Gather form with the *target's* smoothing length (the spec suggests the mean
+    (l_i + l_k)/2): phases that occupy the same positions then see identical
+    kernels, so a uniform porosity stays uniform (model-spec §4.2 check 1).
+    ``ells`` is accepted for symmetry of the signature and not used.
+    """
     n = xt.shape[0]
     out = np.zeros(n)
     for i in prange(n):
@@ -86,17 +102,18 @@ def cross_height(start, index, xt, yt, ellt, xs, ys, ms, ells, px, py):
             k = index[p]
             dx = min_image(xt[i] - xs[k], px)
             dy = min_image(yt[i] - ys[k], py)
-            s += ms[k] * w_cubic(math.sqrt(dx * dx + dy * dy), 0.5 * (ellt[i] + ells[k]))
+            s += ms[k] * w_cubic(math.sqrt(dx * dx + dy * dy), ellt[i], dim)
         out[i] = s
     return out
 
 
 @njit(cache=True, parallel=True)
-def shepard(start, index, xt, yt, ellt, xs, ys, ms, hs, ells, values, px, py):
+def shepard(start, index, xt, yt, ellt, xs, ys, ms, hs, ells, values, px, py, dim):
     """Shepard-normalised interpolation of source values to target points.
 
     ``<f>(x_i) = sum_k A_k f_k W_ik / sum_k A_k W_ik`` with particle areas
-    ``A_k = m_k / h_k`` and ``W_ik = W(r_ik, (l_i + l_k) / 2)``.
+    ``A_k = m_k / h_k`` and ``W_ik = W(r_ik, l_i)`` (target's length, as in
+    :func:`cross_height`).
 
     Parameters
     ----------
@@ -121,7 +138,7 @@ def shepard(start, index, xt, yt, ellt, xs, ys, ms, hs, ells, values, px, py):
                 continue
             dx = min_image(xt[i] - xs[k], px)
             dy = min_image(yt[i] - ys[k], py)
-            w = ms[k] / hs[k] * w_cubic(math.sqrt(dx * dx + dy * dy), 0.5 * (ellt[i] + ells[k]))
+            w = ms[k] / hs[k] * w_cubic(math.sqrt(dx * dx + dy * dy), ellt[i], dim)
             wsum += w
             for c in range(q):
                 out[i, c] += w * values[k, c]
@@ -130,3 +147,41 @@ def shepard(start, index, xt, yt, ellt, xs, ys, ms, hs, ells, values, px, py):
             for c in range(q):
                 out[i, c] /= wsum
     return out, weight
+
+
+@njit(cache=True, parallel=True)
+def point_interpolate(start, index, xt, yt, xs, ys, ms, hs, ells, values, px, py, dim):
+    """SPH height and Shepard-mean values of a particle set at arbitrary points.
+
+    Scatter form with each source particle's own smoothing length:
+    ``h(x) = sum_k m_k W(r_k, l_k)``, ``<f>(x) = sum_k A_k f_k W / sum_k A_k W``.
+
+    Returns
+    -------
+    h : ndarray (n_target,)
+    mean : ndarray (n_target, q)
+        Zero where no particle reaches the point.
+    """
+    n = xt.shape[0]
+    q = values.shape[1]
+    h = np.zeros(n)
+    out = np.zeros((n, q))
+    for i in prange(n):
+        s = 0.0
+        wsum = 0.0
+        for p in range(start[i], start[i + 1]):
+            k = index[p]
+            dx = min_image(xt[i] - xs[k], px)
+            dy = min_image(yt[i] - ys[k], py)
+            w = w_cubic(math.sqrt(dx * dx + dy * dy), ells[k], dim)
+            s += ms[k] * w
+            if hs[k] > 0.0:
+                a = ms[k] / hs[k] * w
+                wsum += a
+                for c in range(q):
+                    out[i, c] += a * values[k, c]
+        h[i] = s
+        if wsum > 0.0:
+            for c in range(q):
+                out[i, c] /= wsum
+    return h, out
