@@ -1,12 +1,13 @@
 """landlab_geoflow: two-phase, two-layer depth-integrated SPH-FD debris flows for Landlab.
 
 The package implements the model of Moussavi Tayyebi et al. (2022, *Land*
-11:1629) as Landlab components. This foundation release provides terrain I/O,
-terrain sampling at particles, particle sets and grid transfer; components are
-listed in :data:`COMPONENTS`.
+11:1629) as Landlab components: terrain I/O, terrain sampling at particles,
+particle sets and grid transfer underneath, the components (listed in
+:data:`COMPONENTS`) on top.
 """
 
 from .bed_surface import BedSample, BedSurface
+from .flow import SPHTwoPhaseFlow
 from .grid_transfer import (
     particle_depth_at_nodes,
     particle_totals_at_nodes,
@@ -27,7 +28,7 @@ from .terrain_io import (
 __version__ = "0.1.0"
 
 #: Landlab components shipped by this package (checked by tests/test_contract.py).
-COMPONENTS: list[type] = []
+COMPONENTS: list[type] = [SPHTwoPhaseFlow]
 
 __all__ = [
     "COMPONENTS",
@@ -35,6 +36,7 @@ __all__ = [
     "BedSurface",
     "GeoReference",
     "ParticleSet",
+    "SPHTwoPhaseFlow",
     "TerrainFormatError",
     "node_fields_to_dataset",
     "particle_depth_at_nodes",

@@ -146,6 +146,11 @@ class SPHTwoPhaseFlow(Component):
         Upper bound of :meth:`calc_time_step` (s).
     time_scheme : {"rk4", "rk2"}
         Classic RK4 (default, as in the paper) or the midpoint rule.
+    pressure_gravity : {"bed_normal", "vertical"}
+        Gravity in the pressures and basal stresses in DEM mode: the bed-normal
+        ``g_eff = (g + w.K.w) / (1 + |grad b|^2)`` (default; consistent with
+        bed-normal thin-layer theory on slopes, spec §8.2) or plain ``g`` (the
+        shallow-water form, exactly well balanced for a lake at rest; spec V12).
     dimension : {2, 1}
         2 (default): 2-D SPH in the horizontal plane. 1: 1-D SPH along x on a
         grid whose top and bottom edges are LOOPED; particles at the same x in
@@ -238,6 +243,7 @@ class SPHTwoPhaseFlow(Component):
         max_time_step=1.0,
         time_scheme="rk4",
         dimension=2,
+        pressure_gravity="bed_normal",
     ):
         if not isinstance(grid, RasterModelGrid):
             raise ValueError("SPHTwoPhaseFlow needs a RasterModelGrid")
@@ -288,6 +294,11 @@ class SPHTwoPhaseFlow(Component):
                 raise ValueError(f"bed_slope_angle must be in (-90, 90), got {th}")
             self._slope = math.radians(th)
 
+        if pressure_gravity not in ("bed_normal", "vertical"):
+            raise ValueError(
+                f"pressure_gravity must be 'bed_normal' or 'vertical', got {pressure_gravity!r}"
+            )
+        self._vertical_g = pressure_gravity == "vertical"
         if dimension not in (1, 2):
             raise ValueError(f"dimension must be 1 or 2, got {dimension!r}")
         self._dim = int(dimension)
@@ -609,7 +620,7 @@ class SPHTwoPhaseFlow(Component):
             bxx=s.hessian_xx,
             bxy=s.hessian_xy,
             byy=s.hessian_yy,
-            g_n=s.gravity_factor * self._g,
+            g_n=np.full(n, self._g) if self._vertical_g else s.gravity_factor * self._g,
             sf=np.sqrt(1.0 + bx * bx + by * by),
         )
 

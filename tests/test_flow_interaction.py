@@ -1,0 +1,167 @@
+"""Drag and basal resistance: model-spec V5 and V6 (0-D, uniform periodic layers)."""
+
+import math
+
+import numpy as np
+import pytest
+from flow_cases import G, periodic_layer
+
+from landlab_geoflow.kernels.interaction import drag_coefficient_point, local_step
+
+RHO_S, RHO_W = 2400.0, 1000.0
+
+
+def _exact_decay(t, lam, ms, mw, u0=1.0):
+    V = mw * u0 / (ms + mw)
+    u = u0 * math.exp(-lam * t)
+    return V - mw / (ms + mw) * u, V + ms / (ms + mw) * u
+
+
+@pytest.mark.parametrize("lam_dt", [0.01, 0.1, 1.0, 10.0, 100.0])
+def test_v6_exponential_integrator_exact_any_step(lam_dt):
+    hs, hw, n = 5.8, 4.2, 0.42
+    ms, mw = RHO_S * hs, RHO_W * hw
+    c = drag_coefficient_point(n, hw, RHO_S, RHO_W, G, 5.0, 1.0)
+    lam = c * (ms + mw) / (ms * mw)
+    assert lam == pytest.approx(4.9377, abs=1e-4)
+    dt = lam_dt / lam
+    vs, vw = 0.0, 1.0
+    for _ in range(3):
+        out = local_step(ms, mw, c, vs, 0.0, vw, 0.0, 0, 0, 0, 0, 0.0, 0, 0, dt, 1e-12)
+        vs, vw = out[0], out[2]
+    es, ew = _exact_decay(3 * dt, lam, ms, mw)
+    assert abs(vs - es) <= 1e-12 and abs(vw - ew) <= 1e-12
+    assert ms * vs + mw * vw == pytest.approx(mw, rel=1e-14)
+
+
+def test_v6_reference_values():
+    ms, mw = RHO_S * 5.8, RHO_W * 4.2
+    c = drag_coefficient_point(0.42, 4.2, RHO_S, RHO_W, G, 5.0, 1.0)
+    for t, es, ew in ((0.1, 0.090323, 0.700644), (0.5, 0.212160, 0.296842),
+                      (1.0, 0.230126, 0.237297)):  # fmt: skip
+        out = local_step(ms, mw, c, 0.0, 0.0, 1.0, 0.0, 0, 0, 0, 0, 0.0, 0, 0, t, 1e-12)
+        assert out[0] == pytest.approx(es, abs=1e-6) and out[2] == pytest.approx(ew, abs=1e-6)
+
+
+def test_v6_explicit_rk4_would_be_unstable():
+    """Why the exponential update: classic RK4 on du/dt = -lambda u blows up past 2.785."""
+
+    def rk4_gain(z):
+        return abs(1 - z + z**2 / 2 - z**3 / 6 + z**4 / 24)
+
+    assert rk4_gain(0.1) < 1 and rk4_gain(2.7) < 1
+    assert rk4_gain(2.9) > 1 and rk4_gain(10.0) > 1
+    # and it is accurate to 1e-6 at lambda dt = 0.1
+    assert abs(rk4_gain(0.1) - math.exp(-0.1)) < 1e-6
+
+
+def _momentum(flow):
+    s, w = flow.solid_particles, flow.water_particles
+    return RHO_S * np.sum(s.volume * s.vx) + RHO_W * np.sum(w.volume * w.vx)
+
+
+def test_v6_component_decay_and_momentum():
+    grid, flow = periodic_layer(5.8, 4.2, basal_friction_angle=0.0, terminal_velocity=5.0)
+    flow.set_particle_velocity("water", 1.0, 0.0)
+    m0 = _momentum(flow)
+    # collocated phases (first step): mixture momentum to round-off
+    flow.run_one_step(flow.calc_time_step())
+    assert _momentum(flow) == pytest.approx(m0, rel=1e-13)
+    for t, es, ew in ((0.1, 0.090323, 0.700644), (0.5, 0.212160, 0.296842)):
+        flow.run_one_step(t - flow.elapsed_time)
+        s, w = flow.solid_particles, flow.water_particles
+        # SPH heights of the uniform layer are within 5e-5 of 5.8 / 4.2 m
+        assert np.allclose(s.vx, es, rtol=2e-4) and np.allclose(w.vx, ew, rtol=2e-4)
+        # once the two lattices are offset, the per-particle drag (spec §6.3, not the
+        # pairwise variant) conserves mixture momentum only to the kernel-sum error
+        assert _momentum(flow) == pytest.approx(m0, rel=1e-4)
+
+
+def test_v6_stiff_lahar_drag_is_stable_and_locks_phases():
+    # Popocatepetl-like: n = 2/7, h = 1 m, V_T = 0.015 m/s -> lambda ~ 2.7e3 1/s
+    grid, flow = periodic_layer(5.0 / 7.0, 2.0 / 7.0, basal_friction_angle=0.0,
+                                terminal_velocity=0.015, max_time_step=0.05)  # fmt: skip
+    flow.set_particle_velocity("water", 1.0, 0.0)
+    for _ in range(10):
+        flow.run_one_step(0.05)
+    s, w = flow.solid_particles, flow.water_particles
+    assert np.all(np.isfinite(s.vx)) and np.all(np.isfinite(w.vx))
+    assert np.max(np.abs(s.vx - w.vx)) < 1e-12
+    mw = RHO_W * 2.0 / 7.0
+    ms = RHO_S * 5.0 / 7.0
+    assert s.vx[0] == pytest.approx(mw / (ms + mw), rel=1e-3)
+
+
+def test_v5_coulomb_block_on_slope():
+    th, phi = 17.0, 11.0
+    grid, flow = periodic_layer(1.0, 0.0, bed_slope_angle=th, basal_friction_angle=phi)
+    flow.run_one_step(2.0)
+    a = G * (math.sin(math.radians(th)) - math.tan(math.radians(phi)) * math.cos(math.radians(th)))
+    assert a == pytest.approx(1.0446, abs=1e-4)
+    np.testing.assert_allclose(flow.solid_particles.vx, 2.0 * a, rtol=1e-6)
+
+
+def test_v5_coulomb_stop_exact_and_no_creep():
+    grid, flow = periodic_layer(1.0, 0.0, basal_friction_angle=20.0, max_time_step=0.01)
+    flow.set_particle_velocity("solid", 5.0, 0.0)
+    x0 = flow.solid_particles.x.copy()
+    t_stop = None
+    while flow.elapsed_time < 1.6 - 1e-12:
+        flow.run_one_step(0.01)
+        if t_stop is None and np.all(flow.solid_particles.vx == 0.0):
+            t_stop = flow.elapsed_time
+    d = flow.solid_particles.x - x0
+    d -= 8.0 * np.round(d / 8.0 - 0.5)  # periodic domain of 8 m; distance 3.501 m
+    assert np.allclose(d, 3.501, rtol=5e-3)
+    assert t_stop == pytest.approx(1.400, abs=0.011)
+    x_stop = flow.solid_particles.x.copy()
+    flow.run_one_step(5.0)
+    assert np.all(flow.solid_particles.vx == 0.0) and np.all(flow.solid_particles.x == x_stop)
+
+
+def test_v5_voellmy_tanh():
+    mu = 0.2
+    grid, flow = periodic_layer(2.0, 0.0, bed_slope_angle=30.0,
+                                basal_friction_angle=math.degrees(math.atan(mu)),
+                                turbulence_coefficient=500.0)  # fmt: skip
+    flow.run_one_step(5.0)
+    assert flow.solid_particles.vx[0] == pytest.approx(12.8307, rel=1e-3)
+
+
+def test_v5_manning_terminal_velocity():
+    grid, flow = periodic_layer(0.0, 1.0, bed_slope_angle=math.degrees(math.asin(0.01)),
+                                manning_n=0.015)  # fmt: skip
+    flow.run_one_step(60.0)
+    assert flow.water_particles.vx[0] == pytest.approx(4.7191, rel=1e-3)
+
+
+def test_v5_pore_pressure_reduces_friction():
+    th, phi = 20.0, 30.0
+    grid, flow = periodic_layer(0.58, 0.42, bed_slope_angle=th, basal_friction_angle=phi,
+                                terminal_velocity=1e-6)  # fmt: skip
+    st = flow.solid_state
+    gn = G * math.cos(math.radians(th))
+    h, rhob, rhop = st["h"][0], st["rho_bar"][0], st["rho_prime"][0]
+    for ratio in (0.0, 0.5, 1.0):
+        g2, f2 = periodic_layer(0.58, 0.42, bed_slope_angle=th, basal_friction_angle=phi,
+                                terminal_velocity=1e-6)  # fmt: skip
+        dpb = ratio * rhop * gn * h
+        n = f2.solid_particles.size
+        f2.set_pore_pressure(np.full(n, dpb), np.zeros(n))
+        f2.run_one_step(1.0)
+        a = G * math.sin(math.radians(th)) - math.tan(math.radians(phi)) * (rhop * gn * h - dpb) / (
+            rhob * h
+        )
+        if a <= 0:
+            assert np.all(f2.solid_particles.vx == 0.0)
+        else:
+            assert f2.solid_particles.vx[0] == pytest.approx(a, rel=1e-3)
+    assert flow.solid_particles.size > 0
+
+
+def test_v5_darcy_seepage_through_held_skeleton():
+    grid, flow = periodic_layer(0.58, 0.42, bed_slope_angle=10.0, basal_friction_angle=30.0,
+                                terminal_velocity=0.01)  # fmt: skip
+    flow.run_one_step(2.0)
+    assert np.all(flow.solid_particles.vx == 0.0)
+    np.testing.assert_allclose(flow.water_particles.vx, 8.982e-4, rtol=5e-3)
