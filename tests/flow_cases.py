@@ -50,3 +50,31 @@ def total_height(flow, x, y):
     if flow.solid_particles.size:
         h = h + flow.sample(x, y, "solid")[0]
     return h
+
+
+def mangeney_strip(dx, theta=22.0, delta=21.0, **kw):
+    """Granular dam break on an incline (bed-fitted, 1-D): reservoir [-120, 0] of 1 m."""
+    ncols = int(round(270.0 / dx))
+    grid = RasterModelGrid((3, ncols), xy_spacing=dx, xy_of_lower_left=(-140.0 + dx / 2, 0.0))
+    grid.set_looped_boundaries(True, False)
+    grid.add_zeros("topographic__elevation", at="node")
+    hs = grid.add_zeros("debris_flow__release_solid_thickness", at="node")
+    hs[(grid.x_of_node > -120.0) & (grid.x_of_node < 0.0)] = 1.0
+    flow = SPHTwoPhaseFlow(grid, dimension=1, bed_slope_angle=theta,
+                           basal_friction_angle=delta, **kw)  # fmt: skip
+    return grid, flow
+
+
+def mangeney_exact(x, t, theta=22.0, delta=21.0, h0=1.0):
+    th, de = math.radians(theta), math.radians(delta)
+    m0 = G * math.cos(th) * (math.tan(th) - math.tan(de))
+    c0 = math.sqrt(G * math.cos(th) * h0)
+    x = np.asarray(x, dtype=float)
+    back = (0.5 * m0 * t - c0) * t
+    front = (0.5 * m0 * t + 2 * c0) * t
+    fan = (x > back) & (x <= front)
+    h = np.where(x <= back, h0, 0.0)
+    u = np.where(x <= back, m0 * t, 0.0)
+    h = np.where(fan, (2 * c0 - x / t + 0.5 * m0 * t) ** 2 / (9 * G * math.cos(th)), h)
+    u = np.where(fan, 2.0 / 3.0 * (c0 + x / t + m0 * t), u)
+    return h, u, front
