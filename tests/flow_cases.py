@@ -78,3 +78,47 @@ def mangeney_exact(x, t, theta=22.0, delta=21.0, h0=1.0):
     h = np.where(fan, (2 * c0 - x / t + 0.5 * m0 * t) ** 2 / (9 * G * math.cos(th)), h)
     u = np.where(fan, 2.0 / 3.0 * (c0 + x / t + m0 * t), u)
     return h, u, front
+
+
+def similarity_solution(t, lx=80.0, ly=80.0, height=4.0, zeta=35.0, delta=25.0):
+    """Hutter et al. (1993) similarity solution (spec V3): returns g(t), f(t), x_c(t)."""
+    from scipy.integrate import solve_ivp
+
+    z, d = math.radians(zeta), math.radians(delta)
+    a, c = math.sin(z), math.cos(z) * math.tan(d)
+    ex, ey = height / lx, height / ly
+    b = ex * math.cos(z)
+    dd = ey * ey / ex * math.cos(z)
+    e = (a - c) / a
+    big_t = math.sqrt(lx / G)
+    t0 = 0.1
+
+    def rhs(ts, s):
+        gg, gp, ff, fp = s
+        return [gp, 2 * b / (gg * gg * ff), fp, 2 * dd / (gg * ff * ff) - c * fp / ((a - c) * ts)]
+
+    y0 = [1 + b * t0**2, 2 * b * t0, 1 + dd * e * t0**2, 2 * dd * e * t0]
+    ts = np.atleast_1d(np.asarray(t, dtype=float)) / big_t
+    sol = solve_ivp(rhs, (t0, float(ts.max())), y0, t_eval=ts, rtol=1e-10, atol=1e-12)
+    xc = 0.5 * G * (math.sin(z) - math.cos(z) * math.tan(d)) * np.asarray(t) ** 2
+    return sol.y[0], sol.y[2], xc
+
+
+def similarity_height(x, y, t, gg, ff, lx=80.0, ly=80.0, height=4.0, zeta=35.0, delta=25.0):
+    z, d = math.radians(zeta), math.radians(delta)
+    big_t = math.sqrt(lx / G)
+    ts = t / big_t
+    xi = (x / lx - 0.5 * (math.sin(z) - math.cos(z) * math.tan(d)) * ts**2) / gg
+    eta = (y / ly) / ff
+    return height / (ff * gg) * np.maximum(0.0, 1 - xi**2 - eta**2)
+
+
+def similarity_plane(dx=2.0, **kw):
+    grid = RasterModelGrid((int(240 / dx) + 1, int(360 / dx) + 1), xy_spacing=dx,
+                           xy_of_lower_left=(-100.0, -120.0))  # fmt: skip
+    grid.add_zeros("topographic__elevation", at="node")
+    x, y = grid.x_of_node, grid.y_of_node
+    h0 = 4.0 * np.maximum(0.0, 1 - (x / 80.0) ** 2 - (y / 80.0) ** 2)
+    grid.add_field("debris_flow__release_solid_thickness", h0, at="node")
+    flow = SPHTwoPhaseFlow(grid, bed_slope_angle=35.0, basal_friction_angle=25.0, **kw)
+    return grid, flow
