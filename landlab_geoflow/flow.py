@@ -10,6 +10,8 @@ basal resistance, interaction (drag) and boundaries.
 from __future__ import annotations
 
 import math
+import time
+from contextlib import contextmanager
 
 import numpy as np
 from landlab import Component, NodeStatus, RasterModelGrid
@@ -21,7 +23,7 @@ from .kernels.boundaries import OUTSIDE, enforce_walls, wrap
 from .kernels.closure import closure, densities
 from .kernels.forces import momentum_sum, pressure_coefficients, terrain_acceleration
 from .kernels.interaction import drag_coefficient, interaction_update
-from .kernels.neighbours import build_pairs
+from .kernels.neighbours import build_pairs, transpose_pairs
 from .kernels.sph_sums import cross_height, height_newton, point_interpolate, shepard
 from .particles import RELEASE_SOLID, RELEASE_WATER, ParticleSet, seed_particles
 
@@ -332,6 +334,7 @@ class SPHTwoPhaseFlow(Component):
         self._n_steps = 0
         self._particle_steps = 0
         self._cache = None
+        self._timings = dict(neighbours=0.0, summation=0.0, forces=0.0, interaction=0.0)
         self.initialize_output_fields()
         self.grid.at_node["debris_flow__arrival_time"].fill(np.nan)
         self._update_cache()
@@ -396,6 +399,19 @@ class SPHTwoPhaseFlow(Component):
     def elapsed_time(self) -> float:
         """Simulated time (s)."""
         return self._time
+
+    @property
+    def timings(self) -> dict:
+        """Wall time (s) spent in neighbour search, SPH summation, forces and interaction."""
+        return dict(self._timings)
+
+    @contextmanager
+    def _tick(self, name):
+        t0 = time.perf_counter()
+        try:
+            yield
+        finally:
+            self._timings[name] += time.perf_counter() - t0
 
     @property
     def particle_steps(self) -> int:
@@ -540,7 +556,9 @@ class SPHTwoPhaseFlow(Component):
     def _pairs(self, tx, ty, tell, sx, sy, sell, rscale):
         """Pair list (targets -> sources) with cells sized for the typical smoothing length."""
         ells = sell if sell.size else tell
-        ref = float(np.percentile(ells, 90.0)) if ells.size else 0.0
+        # cells of the largest support unless a few particles (thin fronts) have much
+        # longer smoothing lengths: those then scan more rings of cells
+        ref = min(float(ells.max()), 2.0 * float(np.percentile(ells, 90.0))) if ells.size else 0.0
         rad = rscale * max(ref, 1e-12)
         # never more than a few cells per particle (bounding boxes can be large)
         if not (self._perx and self._kper[1] > 0.0):
@@ -570,23 +588,24 @@ class SPHTwoPhaseFlow(Component):
             ymin = lo - 1e-9 * rad
             ncy = int((hi - ymin) // rad) + 1
             celly = rad
-        return build_pairs(
-            tx,
-            ty,
-            tell,
-            sx,
-            sy,
-            sell,
-            xmin,
-            ymin,
-            cellx,
-            celly,
-            ncx,
-            ncy,
-            self._kper[0],
-            self._kper[1],
-            rscale,
-        )
+        with self._tick("neighbours"):
+            return build_pairs(
+                tx,
+                ty,
+                tell,
+                sx,
+                sy,
+                sell,
+                xmin,
+                ymin,
+                cellx,
+                celly,
+                ncx,
+                ncy,
+                self._kper[0],
+                self._kper[1],
+                rscale,
+            )
 
     def _ky(self, y):
         """y coordinates as the kernels see them (all zero in 1-D mode)."""
@@ -624,29 +643,31 @@ class SPHTwoPhaseFlow(Component):
             sf=np.sqrt(1.0 + bx * bx + by * by),
         )
 
-    def _heights(self, p, x, y, h_prev, ell_prev):
+    def _length_bounds(self, ell_prev):
+        """Bounds of the next smoothing length (the pair lists are built for the upper one)."""
         skin = 1.2
         lo = np.maximum(ell_prev / skin, self._ell_floor)
-        hi = np.minimum(ell_prev * skin, self._ell_cap)
-        hi = np.maximum(hi, lo)
-        y = self._ky(y)
-        st, ix = self._pairs(x, y, hi, x, y, hi, 2.0)
-        h, ell, om = height_newton(
-            st,
-            ix,
-            x,
-            y,
-            self._km(p),
-            h_prev,
-            self._kappa_eff,
-            lo,
-            hi,
-            self._kper[0],
-            self._kper[1],
-            2,
-            1e-6,
-            self._kper[2],
-        )
+        hi = np.maximum(np.minimum(ell_prev * skin, self._ell_cap), lo)
+        return lo, hi
+
+    def _heights(self, p, x, y, h_prev, lo, hi, pairs):
+        with self._tick("summation"):
+            h, ell, om = height_newton(
+                pairs[0],
+                pairs[1],
+                x,
+                y,
+                self._km(p),
+                h_prev,
+                self._kappa_eff,
+                lo,
+                hi,
+                self._kper[0],
+                self._kper[1],
+                2,
+                1e-6,
+                self._kper[2],
+            )
         return h, ell, om
 
     def _evaluate(self, xs, ys, vsx, vsy, xw, yw, vwx, vwy, hs0, ells0, hw0, ellw0):
@@ -654,15 +675,27 @@ class SPHTwoPhaseFlow(Component):
         s, w = self._s, self._w
         data = {}
         e = np.zeros(0)
-        hs, ells, oms = self._heights(s, xs, ys, hs0, ells0) if s.size else (e, e, e)
-        hw, ellw, omw = self._heights(w, xw, yw, hw0, ellw0) if w.size else (e, e, e)
         per = self._kper
         kys, kyw = self._ky(ys), self._ky(yw)
+        # one pair list per phase pair and stage, built for the largest admissible
+        # smoothing lengths: it serves the height iteration, cross-phase sums and forces
+        los, his = self._length_bounds(ells0)
+        low, hiw = self._length_bounds(ellw0)
+        ss = self._pairs(xs, kys, his, xs, kys, his, 2.0) if s.size else None
+        ww = self._pairs(xw, kyw, hiw, xw, kyw, hiw, 2.0) if w.size else None
+        hs, ells, oms = self._heights(s, xs, kys, hs0, los, his, ss) if s.size else (e, e, e)
+        hw, ellw, omw = self._heights(w, xw, kyw, hw0, low, hiw, ww) if w.size else (e, e, e)
         if s.size and w.size:
-            sw = self._pairs(xs, kys, ells, xw, kyw, ellw, 2.0)
-            ws = self._pairs(xw, kyw, ellw, xs, kys, ells, 2.0)
-            hw_at_s = cross_height(sw[0], sw[1], xs, kys, ells, xw, kyw, self._km(w), ellw, *per)
-            hs_at_w = cross_height(ws[0], ws[1], xw, kyw, ellw, xs, kys, self._km(s), ells, *per)
+            sw = self._pairs(xs, kys, his, xw, kyw, hiw, 2.0)
+            with self._tick("neighbours"):
+                ws = transpose_pairs(sw[0], sw[1], w.size)
+            with self._tick("summation"):
+                hw_at_s = cross_height(
+                    sw[0], sw[1], xs, kys, ells, xw, kyw, self._km(w), ellw, *per
+                )
+                hs_at_w = cross_height(
+                    ws[0], ws[1], xw, kyw, ellw, xs, kys, self._km(s), ells, *per
+                )
         else:
             sw = ws = None
             hw_at_s = np.zeros(s.size)
@@ -703,7 +736,8 @@ class SPHTwoPhaseFlow(Component):
                 key == "s", n, alpha, h, bed["g_n"], dpm, self._rho_s, self._rho_w, sr
             )
             c = np.sqrt(np.maximum(bed["g_n"] * h, 0.0))
-            st, ix = self._pairs(x, ky, ell, x, ky, ell, 2.0)
+            st, ix = ss if key == "s" else ww
+            t_force = time.perf_counter()
             fx, fy = momentum_sum(
                 st,
                 ix,
@@ -739,6 +773,7 @@ class SPHTwoPhaseFlow(Component):
                     vy,
                     self._g,
                 )
+            self._timings["forces"] += time.perf_counter() - t_force
             speed3 = np.sqrt(vx * vx + vy * vy + (bed["bx"] * vx + bed["by"] * vy) ** 2)
             if key == "s" and self._xi is not None:
                 _, _, rhob, _ = densities(n, alpha, self._rho_s, self._rho_w, sr)
@@ -840,7 +875,8 @@ class SPHTwoPhaseFlow(Component):
             v2, a2, _ = stage(0.5, v0, a1, d1)
             x_rk = [x0[i] + dt * v2[i] for i in range(4)]
             abar = list(a2)
-        vs1, vsb, held, vw1, vwb = self._interaction(d1, v0, abar, f_s, dt)
+        with self._tick("interaction"):
+            vs1, vsb, held, vw1, vwb = self._interaction(d1, v0, abar, f_s, dt)
         # positions: RK positions corrected by the interaction's mean-velocity change
         xs_new = x_rk[0] + dt * (vsb[:, 0] - (v0[0] + 0.5 * dt * (abar[0] + fric[0])))
         ys_new = x_rk[1] + dt * (vsb[:, 1] - (v0[1] + 0.5 * dt * (abar[1] + fric[1])))

@@ -242,3 +242,26 @@ def _scan(
                         out[offset + k] = j
                     k += 1
     return k
+
+
+@njit(cache=True)
+def transpose_pairs(start, index, n_source):
+    """Transpose a pair list (targets -> sources) into (sources -> targets).
+
+    Valid for symmetric criteria such as ``r < radius_scale * max(l_i, l_j)``.
+    Rows of the result list their targets in increasing index order.
+    """
+    nt = start.shape[0] - 1
+    counts = np.zeros(n_source + 1, dtype=np.int64)
+    for p in range(index.shape[0]):
+        counts[index[p] + 1] += 1
+    for k in range(n_source):
+        counts[k + 1] += counts[k]
+    fill = counts[:-1].copy()
+    out = np.empty(index.shape[0], dtype=np.int64)
+    for i in range(nt):
+        for p in range(start[i], start[i + 1]):
+            k = index[p]
+            out[fill[k]] = i
+            fill[k] += 1
+    return counts, out
