@@ -10,6 +10,7 @@ def test_readme_example_runs(repo_root, tmp_path, monkeypatch):
     blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
     assert blocks, "README has no Python example"
     code = blocks[0].replace('"data/', f'"{repo_root}/data/')
+    assert len(blocks) >= 2
     monkeypatch.chdir(tmp_path)
     ns: dict = {}
     exec(compile(code, "README.md", "exec"), ns)
@@ -25,3 +26,16 @@ def test_readme_commands_match_ci(repo_root):
     text = (repo_root / "README.md").read_text()
     ci = (repo_root / ".ci" / "run").read_text().strip().splitlines()[-1]
     assert ci in text, "the README's test command must be exactly what .ci/run runs"
+
+
+def test_readme_flow_example_runs(capsys):
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    code = re.findall(r"```python\n(.*?)```", text, flags=re.S)[1]
+    ns: dict = {}
+    exec(compile(code, "README.md", "exec"), ns)
+    flow, grid = ns["flow"], ns["grid"]
+    assert flow.elapsed_time == 10.0
+    assert grid.at_node["debris_flow__maximum_depth"].max() > 0.5
+    capsys.readouterr()
