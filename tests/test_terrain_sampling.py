@@ -90,8 +90,8 @@ def test_gaussian_hill_order():
     orders = np.log2(errs[:-1] / errs[1:])
     # reported in the closing note; must be second order
     print("elevation orders", orders[:, 0], "gradient orders", orders[:, 1])
-    assert np.all(orders[1:, 0] >= 1.8)
-    assert np.all(orders[1:, 1] >= 1.8)
+    assert np.all(orders[:, 0] >= 1.8)
+    assert np.all(orders[:, 1] >= 1.8)
 
 
 def test_flags_outside_and_closed_never_nan():
