@@ -134,6 +134,14 @@ def bilinear_weights(px, py, x0, y0, dx, dy, ny, nx, closed):
     flag = FLAG_OK
     fx = (px - x0) / dx
     fy = (py - y0) / dy
+    # points within 1e-9 cells of a node line sit on it (round-off must not make a
+    # point on an open node "touch" the closed node next to it)
+    rx = math.floor(fx + 0.5)
+    ry = math.floor(fy + 0.5)
+    if abs(fx - rx) < 1e-9:
+        fx = rx
+    if abs(fy - ry) < 1e-9:
+        fy = ry
     if not (fx >= 0.0 and fx <= nx - 1.0 and fy >= 0.0 and fy <= ny - 1.0):
         flag = FLAG_OUTSIDE
         if not np.isfinite(fx):
