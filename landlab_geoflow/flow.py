@@ -323,6 +323,9 @@ class SPHTwoPhaseFlow(Component):
             self._kper = (self._period_x, self._period_y, 2)
         self._ell0 = self._kappa * self._dp
         self._ell_cap = 1e3 * self._ell0
+        # Newton iterations per stage for the height / smoothing-length pair; each stage
+        # starts from the previous one's values, so one iteration tracks the solution
+        self._newton_iterations = 1
         self._ell_floor = 0.25 * self._ell0
         self._sid = np.arange(solid.size, dtype=np.int64)
         self._wid = np.arange(water.size, dtype=np.int64)
@@ -559,7 +562,7 @@ class SPHTwoPhaseFlow(Component):
         # cells of the largest support unless a few particles (thin fronts) have much
         # longer smoothing lengths: those then scan more rings of cells
         ref = min(float(ells.max()), 2.0 * float(np.percentile(ells, 90.0))) if ells.size else 0.0
-        rad = rscale * max(ref, 1e-12)
+        rad = 0.5 * rscale * max(ref, 1e-12)  # half-support cells: fewer candidates
         # never more than a few cells per particle (bounding boxes can be large)
         if not (self._perx and self._kper[1] > 0.0):
             allx = (tx.min(), tx.max(), sx.min(), sx.max()) if sx.size and tx.size else (0, 0)
@@ -664,7 +667,7 @@ class SPHTwoPhaseFlow(Component):
                 hi,
                 self._kper[0],
                 self._kper[1],
-                2,
+                self._newton_iterations,
                 1e-6,
                 self._kper[2],
             )
