@@ -673,25 +673,27 @@ class SPHTwoPhaseFlow(Component):
             )
         return h, ell, om
 
-    def _evaluate(self, xs, ys, vsx, vsy, xw, yw, vwx, vwy, hs0, ells0, hw0, ellw0):
-        """All explicit accelerations and per-particle data at one stage."""
+    def _evaluate(self, xs, ys, vsx, vsy, xw, yw, vwx, vwy, hs0, ells0, hw0, ellw0, lists=None):
+        """All explicit accelerations and per-particle data at one stage.
+
+        ``lists`` are the pair lists of the step's first stage (Verlet lists with a
+        skin); they are reused while no particle has moved more than the skin allows,
+        else rebuilt.
+        """
         s, w = self._s, self._w
         data = {}
         e = np.zeros(0)
         per = self._kper
         kys, kyw = self._ky(ys), self._ky(yw)
-        # one pair list per phase pair and stage, built for the largest admissible
-        # smoothing lengths: it serves the height iteration, cross-phase sums and forces
-        los, his = self._length_bounds(ells0)
-        low, hiw = self._length_bounds(ellw0)
-        ss = self._pairs(xs, kys, his, xs, kys, his, 2.0) if s.size else None
-        ww = self._pairs(xw, kyw, hiw, xw, kyw, hiw, 2.0) if w.size else None
+        if lists is not None and not self._lists_valid(lists, xs, kys, xw, kyw):
+            lists = None
+        if lists is None:
+            lists = self._build_lists(xs, kys, ells0, xw, kyw, ellw0)
+        ss, ww, sw, ws = lists["ss"], lists["ww"], lists["sw"], lists["ws"]
+        los, his, low, hiw = lists["los"], lists["his"], lists["low"], lists["hiw"]
         hs, ells, oms = self._heights(s, xs, kys, hs0, los, his, ss) if s.size else (e, e, e)
         hw, ellw, omw = self._heights(w, xw, kyw, hw0, low, hiw, ww) if w.size else (e, e, e)
         if s.size and w.size:
-            sw = self._pairs(xs, kys, his, xw, kyw, hiw, 2.0)
-            with self._tick("neighbours"):
-                ws = transpose_pairs(sw[0], sw[1], w.size)
             with self._tick("summation"):
                 hw_at_s = cross_height(
                     sw[0], sw[1], xs, kys, ells, xw, kyw, self._km(w), ellw, *per
@@ -700,7 +702,6 @@ class SPHTwoPhaseFlow(Component):
                     ws[0], ws[1], xw, kyw, ellw, xs, kys, self._km(s), ells, *per
                 )
         else:
-            sw = ws = None
             hw_at_s = np.zeros(s.size)
             hs_at_w = np.zeros(w.size)
         tl, nmin, sr = self._two_layer, self._n_min, self._s_r
@@ -800,7 +801,39 @@ class SPHTwoPhaseFlow(Component):
                 **bed,
             )
         data["sw"], data["ws"] = sw, ws
+        data["lists"] = lists
         return data
+
+    _SKIN = 1.3  # Verlet skin: pair radius 2 * 1.3 * max(l_upper)
+
+    def _build_lists(self, xs, kys, ells0, xw, kyw, ellw0):
+        """Pair lists for a whole step, with the smoothing-length bounds they assume."""
+        s, w = self._s, self._w
+        los, his = self._length_bounds(ells0)
+        low, hiw = self._length_bounds(ellw0)
+        r = 2.0 * self._SKIN
+        ss = self._pairs(xs, kys, his, xs, kys, his, r) if s.size else None
+        ww = self._pairs(xw, kyw, hiw, xw, kyw, hiw, r) if w.size else None
+        sw = ws = None
+        if s.size and w.size:
+            sw = self._pairs(xs, kys, his, xw, kyw, hiw, r)
+            with self._tick("neighbours"):
+                ws = transpose_pairs(sw[0], sw[1], w.size)
+        return dict(ss=ss, ww=ww, sw=sw, ws=ws, los=los, his=his, low=low, hiw=hiw,
+                    xs=xs.copy(), ys=kys.copy(), xw=xw.copy(), yw=kyw.copy())  # fmt: skip
+
+    def _lists_valid(self, lists, xs, kys, xw, kyw):
+        """Every particle within (skin - 1) of its upper smoothing length of where it was."""
+        lim = self._SKIN - 1.0
+        for x, y, x0, y0, hi in ((xs, kys, lists["xs"], lists["ys"], lists["his"]),
+                                 (xw, kyw, lists["xw"], lists["yw"], lists["hiw"])):  # fmt: skip
+            if x.size and x.shape == x0.shape:
+                d = np.hypot(x - x0, y - y0)
+                if np.any(d > lim * hi):
+                    return False
+            elif x.size != x0.size:
+                return False
+        return True
 
     def _update_cache(self):
         s, w = self._s, self._w
@@ -864,7 +897,19 @@ class SPHTwoPhaseFlow(Component):
             hw0 = d_prev["w"]["hp"] if d_prev["w"] is not None else hl[2]
             ew0 = d_prev["w"]["ell"] if d_prev["w"] is not None else hl[3]
             d = self._evaluate(
-                xs[0], xs[1], vs[0], vs[1], xs[2], xs[3], vs[2], vs[3], hs0, es0, hw0, ew0
+                xs[0],
+                xs[1],
+                vs[0],
+                vs[1],
+                xs[2],
+                xs[3],
+                vs[2],
+                vs[3],
+                hs0,
+                es0,
+                hw0,
+                ew0,
+                lists=d1["lists"],
             )
             return vs, [*self._acc(d, "s", ns), *self._acc(d, "w", nw)], d
 

@@ -30,7 +30,7 @@ from .neighbours import min_image
 from .sph_kernel import dwdr_cubic
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=True)
 def pressure_coefficients(is_solid, n, alpha, h, g_n, dp_mean, rho_s, rho_w, s_r):
     """P and F (m^3/s^2) of one phase at its particles (see module docstring)."""
     m = n.shape[0]
@@ -51,7 +51,7 @@ def pressure_coefficients(is_solid, n, alpha, h, g_n, dp_mean, rho_s, rho_w, s_r
     return p_out, f_out
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=True)
 def momentum_sum(start, index, x, y, vx, vy, m, hp, ell, om, p, f, n, sign_n, c, av, px, py, dim):
     """SPH pressure, porosity-gradient and viscous accelerations of one phase.
 
@@ -90,8 +90,9 @@ def momentum_sum(start, index, x, y, vx, vy, m, hp, ell, om, p, f, n, sign_n, c,
             dx = min_image(x[i] - x[j], px)
             dy = min_image(y[i] - y[j], py)
             r2 = dx * dx + dy * dy
-            if r2 <= 0.0:
-                continue
+            lmax = ell[i] if ell[i] > ell[j] else ell[j]
+            if r2 <= 0.0 or r2 >= 4.0 * lmax * lmax:
+                continue  # outside both supports (the list has a Verlet skin)
             r = math.sqrt(r2)
             lbar = 0.5 * (ell[i] + ell[j])
             gi = dwdr_cubic(r, ell[i], dim) / r
@@ -116,7 +117,7 @@ def momentum_sum(start, index, x, y, vx, vy, m, hp, ell, om, p, f, n, sign_n, c,
     return ax, ay
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=True)
 def terrain_acceleration(fx, fy, bx, by, bxx, bxy, byy, vx, vy, g):
     """Add gravity with the bed constraint in DEM mode (model-spec §8.2).
 

@@ -15,7 +15,7 @@ from .neighbours import min_image
 from .sph_kernel import dwdr_cubic, w_cubic
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=True)
 def height_newton(start, index, x, y, m, h, kappa, ell_lo, ell_hi, px, py, iters, tol, dim):
     """Heights h_i = sum_j m_j W(r_ij, l_i) with l_i = kappa (m_i / h_i)^(1/dim).
 
@@ -45,11 +45,15 @@ def height_newton(start, index, x, y, m, h, kappa, ell_lo, ell_hi, px, py, iters
         for _ in range(iters):
             s = 0.0
             a = 0.0
+            lim2 = 4.0 * li * li
             for p in range(start[i], start[i + 1]):
                 j = index[p]
                 dx = min_image(x[i] - x[j], px)
                 dy = min_image(y[i] - y[j], py)
-                r = math.sqrt(dx * dx + dy * dy)
+                r2 = dx * dx + dy * dy
+                if r2 >= lim2:
+                    continue
+                r = math.sqrt(r2)
                 s += m[j] * w_cubic(r, li, dim)
                 a -= m[j] * r * dwdr_cubic(r, li, dim)
             res = hi - s
@@ -70,11 +74,15 @@ def height_newton(start, index, x, y, m, h, kappa, ell_lo, ell_hi, px, py, iters
         # final consistent summation with the final length
         s = 0.0
         a = 0.0
+        lim2 = 4.0 * li * li
         for p in range(start[i], start[i + 1]):
             j = index[p]
             dx = min_image(x[i] - x[j], px)
             dy = min_image(y[i] - y[j], py)
-            r = math.sqrt(dx * dx + dy * dy)
+            r2 = dx * dx + dy * dy
+            if r2 >= lim2:
+                continue
+            r = math.sqrt(r2)
             s += m[j] * w_cubic(r, li, dim)
             a -= m[j] * r * dwdr_cubic(r, li, dim)
         h_out[i] = s
@@ -85,7 +93,7 @@ def height_newton(start, index, x, y, m, h, kappa, ell_lo, ell_hi, px, py, iters
     return h_out, ell_out, om_out
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=True)
 def cross_height(start, index, xt, yt, ellt, xs, ys, ms, ells, px, py, dim):
     """Height of the source phase at target points: sum_k m_k W(r_ik, l_i).
 
@@ -98,16 +106,19 @@ def cross_height(start, index, xt, yt, ellt, xs, ys, ms, ells, px, py, dim):
     out = np.zeros(n)
     for i in prange(n):
         s = 0.0
+        lim2 = 4.0 * ellt[i] * ellt[i]
         for p in range(start[i], start[i + 1]):
             k = index[p]
             dx = min_image(xt[i] - xs[k], px)
             dy = min_image(yt[i] - ys[k], py)
-            s += ms[k] * w_cubic(math.sqrt(dx * dx + dy * dy), ellt[i], dim)
+            r2 = dx * dx + dy * dy
+            if r2 < lim2:
+                s += ms[k] * w_cubic(math.sqrt(r2), ellt[i], dim)
         out[i] = s
     return out
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=True)
 def shepard(start, index, xt, yt, ellt, xs, ys, ms, hs, ells, values, px, py, dim):
     """Shepard-normalised interpolation of source values to target points.
 
@@ -132,13 +143,17 @@ def shepard(start, index, xt, yt, ellt, xs, ys, ms, hs, ells, values, px, py, di
     weight = np.zeros(n)
     for i in prange(n):
         wsum = 0.0
+        lim2 = 4.0 * ellt[i] * ellt[i]
         for p in range(start[i], start[i + 1]):
             k = index[p]
             if hs[k] <= 0.0:
                 continue
             dx = min_image(xt[i] - xs[k], px)
             dy = min_image(yt[i] - ys[k], py)
-            w = ms[k] / hs[k] * w_cubic(math.sqrt(dx * dx + dy * dy), ellt[i], dim)
+            r2 = dx * dx + dy * dy
+            if r2 >= lim2:
+                continue
+            w = ms[k] / hs[k] * w_cubic(math.sqrt(r2), ellt[i], dim)
             wsum += w
             for c in range(q):
                 out[i, c] += w * values[k, c]
@@ -149,7 +164,7 @@ def shepard(start, index, xt, yt, ellt, xs, ys, ms, hs, ells, values, px, py, di
     return out, weight
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=True)
 def point_interpolate(start, index, xt, yt, xs, ys, ms, hs, ells, values, px, py, dim):
     """SPH height and Shepard-mean values of a particle set at arbitrary points.
 
