@@ -370,12 +370,19 @@ class SPHTwoPhaseFlow(Component):
     # ---------------------------------------------------------- public state
     @property
     def solid_particles(self):
-        """Read-only view of the solid particles (x, y, vx, vy, volume, height, ids)."""
+        """Read-only view of the solid particles (x, y, vx, vy, volume, height, ids).
+
+        The order of the particles changes (spatial sorting every 50 steps, removal
+        at open edges): follow particles by their persistent ``ids``.
+        """
         return _ReadOnlyParticles(self._s, self._sid)
 
     @property
     def water_particles(self):
-        """Read-only view of the water particles (x, y, vx, vy, volume, height, ids)."""
+        """Read-only view of the water particles (x, y, vx, vy, volume, height, ids).
+
+        The order of the particles changes; follow them by ``ids``.
+        """
         return _ReadOnlyParticles(self._w, self._wid)
 
     @property
@@ -936,7 +943,37 @@ class SPHTwoPhaseFlow(Component):
         self._n_steps += 1
         self._apply_boundaries("s", x0[0], x0[1], xs_new, ys_new, vs1)
         self._apply_boundaries("w", x0[2], x0[3], xw_new, yw_new, vw1)
+        if self._n_steps % self._SORT_EVERY == 0:
+            self._sort_particles()
         self._update_cache()
+
+    _SORT_EVERY = 50  # steps between spatial re-orderings of the particle arrays
+
+    def _sort_particles(self):
+        """Re-order particles by cell (memory locality for the pair loops).
+
+        Deterministic (depends on positions only); ids and per-particle pore
+        pressures follow their particles.
+        """
+        cell = 2.0 * self._ell0
+        for key in ("s", "w"):
+            p = self._s if key == "s" else self._w
+            if p.size < 2:
+                continue
+            cx = np.floor((p.x - self._xmin) / cell).astype(np.int64)
+            cy = np.floor((p.y - self._ymin) / cell).astype(np.int64)
+            order = np.lexsort((p.x, cx, cy))
+            sorted_p = p.select(np.ones(p.size, dtype=bool))
+            for name, arr in p.arrays().items():
+                setattr(sorted_p, name, np.ascontiguousarray(arr[order]))
+            if key == "s":
+                self._s = sorted_p
+                self._sid = self._sid[order]
+                self._dp_b = self._dp_b[order]
+                self._dp_mean = self._dp_mean[order]
+            else:
+                self._w = sorted_p
+                self._wid = self._wid[order]
 
     def _friction(self, d):
         """Coulomb friction deceleration of each solid particle (m/s2, along the bed)."""

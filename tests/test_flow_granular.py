@@ -65,7 +65,8 @@ def test_v2_nothing_moves_when_friction_exceeds_slope():
     grid, flow = periodic_layer(1.0, 0.0, bed_slope_angle=22.0, basal_friction_angle=25.0)
     x0 = flow.solid_particles.x.copy()
     flow.run_one_step(20.0)
-    assert np.max(np.abs(flow.solid_particles.x - x0)) < 1e-3 * 1.0
+    s = flow.solid_particles  # particles may be re-ordered: match them by id
+    assert np.max(np.abs(s.x[np.argsort(s.ids)] - x0)) < 1e-3 * 1.0
     assert np.all(flow.solid_particles.vx == 0.0)
 
 

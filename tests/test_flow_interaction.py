@@ -110,13 +110,16 @@ def test_v5_coulomb_stop_exact_and_no_creep():
         flow.run_one_step(0.01)
         if t_stop is None and np.all(flow.solid_particles.vx == 0.0):
             t_stop = flow.elapsed_time
-    d = flow.solid_particles.x - x0
+    s = flow.solid_particles
+    d = s.x[np.argsort(s.ids)] - x0  # particles may be re-ordered: match them by id
     d -= 8.0 * np.round(d / 8.0 - 0.5)  # periodic domain of 8 m; distance 3.501 m
     assert np.allclose(d, 3.501, rtol=5e-3)
     assert t_stop == pytest.approx(1.400, abs=0.011)
-    x_stop = flow.solid_particles.x.copy()
+    s = flow.solid_particles
+    x_stop = s.x[np.argsort(s.ids)].copy()
     flow.run_one_step(5.0)
-    assert np.all(flow.solid_particles.vx == 0.0) and np.all(flow.solid_particles.x == x_stop)
+    s = flow.solid_particles
+    assert np.all(s.vx == 0.0) and np.all(s.x[np.argsort(s.ids)] == x_stop)
 
 
 def test_v5_voellmy_tanh():

@@ -155,7 +155,8 @@ def test_v13_static_pile_does_not_move():
     x0, y0 = flow.solid_particles.x.copy(), flow.solid_particles.y.copy()
     flow.run_one_step(20.0)
     s = flow.solid_particles
-    assert np.max(np.hypot(s.x - x0, s.y - y0)) < 0.1 * dx
+    o = np.argsort(s.ids)  # particles may be re-ordered: match them by id
+    assert np.max(np.hypot(s.x[o] - x0, s.y[o] - y0)) < 0.1 * dx
     assert hs.sum() > 0
 
 

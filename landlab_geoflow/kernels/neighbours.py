@@ -128,8 +128,9 @@ def build_pairs(
     Returns
     -------
     start : ndarray of int64, shape (n_target + 1,)
-    index : ndarray of int64
-        Source indices; row i is ``index[start[i]:start[i+1]]``, in cell order.
+    index : ndarray of int32
+        Source indices (int32 halves the memory traffic of the pair loops); row i
+        is ``index[start[i]:start[i+1]]``, in cell order.
     """
     nt = tx.shape[0]
     start_c, order, cellmax = _bin(sx, sy, sell, xmin, ymin, cellx, celly, ncx, ncy, px, py)
@@ -164,7 +165,7 @@ def build_pairs(
         )
     for i in range(nt):
         counts[i + 1] += counts[i]
-    index = np.empty(counts[nt], dtype=np.int64)
+    index = np.empty(counts[nt], dtype=np.int32)
     for i in prange(nt):
         _scan(
             i,
@@ -258,7 +259,7 @@ def transpose_pairs(start, index, n_source):
     for k in range(n_source):
         counts[k + 1] += counts[k]
     fill = counts[:-1].copy()
-    out = np.empty(index.shape[0], dtype=np.int64)
+    out = np.empty(index.shape[0], dtype=np.int32)
     for i in range(nt):
         for p in range(start[i], start[i + 1]):
             k = index[p]
