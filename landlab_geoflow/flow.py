@@ -434,6 +434,11 @@ class SPHTwoPhaseFlow(Component):
         (total height), ``hs``, ``hw``, ``g_n``, ``slope_factor`` and the densities
         ``rho_1``, ``rho_2``, ``rho_bar``, ``rho_prime``."""
         c = self._cache["s"]
+        if c is None:
+            e = np.zeros(0)
+            keys = ("n", "alpha", "h", "hs", "hw", "g_n", "slope_factor", "rho_1", "rho_2",
+                    "rho_bar", "rho_prime")  # fmt: skip
+            return {k: e.copy() for k in keys}
         rho1, rho2, rhob, rhop = densities(c["n"], c["alpha"], self._rho_s, self._rho_w, self._s_r)
         return dict(
             n=c["n"].copy(),
@@ -469,9 +474,9 @@ class SPHTwoPhaseFlow(Component):
         p = self._s if phase == "solid" else self._w
         x = np.ascontiguousarray(np.atleast_1d(x), dtype=np.float64)
         y = np.ascontiguousarray(np.atleast_1d(y), dtype=np.float64)
-        if x.shape != y.shape:
-            raise ValueError("x and y must have the same shape")
-        if p.size == 0:
+        if x.shape != y.shape or x.ndim != 1:
+            raise ValueError("x and y must be 1-D and of the same shape")
+        if p.size == 0 or x.size == 0:
             z = np.zeros(x.size)
             return z, z.copy(), z.copy()
         ky, kpy = self._ky(y), self._ky(p.y)
@@ -916,7 +921,7 @@ class SPHTwoPhaseFlow(Component):
                 es0,
                 hw0,
                 ew0,
-                lists=d1["lists"],
+                lists=d_prev["lists"],
             )
             return vs, [*self._acc(d, "s", ns), *self._acc(d, "w", nw)], d
 
@@ -1165,11 +1170,11 @@ class SPHTwoPhaseFlow(Component):
 
     # ---------------------------------------------------------------- output
     def _node_totals(self, p, q):
-        x, y = p.x, p.y
-        if self._perx or self._pery:
-            x = np.clip(x, self._x0, self._x0 + (self._grid.shape[1] - 1) * self._grid.dx)
-            y = np.clip(y, self._y0, self._y0 + (self._grid.shape[0] - 1) * self._grid.dy)
-        return particle_totals_at_nodes(self._grid, x, y, q, strict=False)
+        # particles in the outer half cells (inside the domain, beyond the node span)
+        # and across a periodic seam go to the edge nodes: totals stay exact
+        x = np.clip(p.x, self._x0, self._x0 + (self._grid.shape[1] - 1) * self._grid.dx)
+        y = np.clip(p.y, self._y0, self._y0 + (self._grid.shape[0] - 1) * self._grid.dy)
+        return particle_totals_at_nodes(self._grid, x, y, q, strict=True)
 
     def _push_to_grid(self, initial=False):
         g = self._grid

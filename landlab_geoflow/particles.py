@@ -12,11 +12,11 @@ The release volume of a node is its thickness times the node's tributary area
 ``dx * dy`` (perimeter nodes included, so that the rule matches the
 particle-to-node transfer of :mod:`landlab_geoflow.grid_transfer`). That volume
 is shared among the points of a regular particle lattice (spacing
-``particle_spacing``, origin at node 0): equally among the lattice points in
-the node's cell when the lattice is finer than the grid, by cloud-in-cell
-weights when it is coarser (see
-:func:`~landlab_geoflow.kernels.transfer.distribute_to_lattice`); lattice points
-outside the grid or over closed nodes receive nothing. Lattice
+``particle_spacing``): equally among the lattice points in the node's cell when
+the lattice is finer than the grid (points centred in the cells), by
+cloud-in-cell weights when it is as coarse or coarser (points aligned with node
+0; see :func:`~landlab_geoflow.kernels.transfer.distribute_to_lattice`); lattice
+points whose nearest node is closed, or outside the grid, receive nothing. Lattice
 points with a positive volume become particles, in lattice order. Hence the
 particle volumes sum to the release integral to round-off, the result is
 deterministic, and with ``particle_spacing == dx`` each release node becomes
@@ -44,7 +44,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 from landlab import NodeStatus, RasterModelGrid
 
-from .kernels.terrain import FLAG_OK, sample_bed
+from .kernels.boundaries import INSIDE, locate
 from .kernels.transfer import distribute_to_lattice
 
 __all__ = ["ParticleSet", "seed_particles", "RELEASE_SOLID", "RELEASE_WATER"]
@@ -129,15 +129,27 @@ class ParticleSet:
 
 
 def _lattice(grid: RasterModelGrid, dp: float):
+    """Lattice origin and coordinates.
+
+    Finer than the grid: points centred in the node cells (x0 - dx/2 + dp/2, ...), so
+    that every cell holds the same number of points when dx/dp is an integer, the
+    outer half cells and periodic seams included. As coarse as the grid or
+    coarser: aligned with node 0.
+    """
     x0, y0 = float(grid.x_of_node[0]), float(grid.y_of_node[0])
     nrows, ncols = grid.shape
-    width = (ncols - 1) * grid.dx
-    height = (nrows - 1) * grid.dy
-    lx = int(np.floor(width / dp + 1e-9)) + 1
-    ly = int(np.floor(height / dp + 1e-9)) + 1
-    xs = x0 + dp * np.arange(lx)
-    ys = y0 + dp * np.arange(ly)
-    return x0, y0, xs, ys
+    if dp < grid.dx * (1.0 - 1e-9):
+        lx0 = x0 - 0.5 * grid.dx + 0.5 * dp
+        ly0 = y0 - 0.5 * grid.dy + 0.5 * dp
+        lx = int(np.floor(ncols * grid.dx / dp + 1e-9))
+        ly = int(np.floor(nrows * grid.dy / dp + 1e-9))
+    else:
+        lx0, ly0 = x0, y0
+        lx = int(np.floor((ncols - 1) * grid.dx / dp + 1e-9)) + 1
+        ly = int(np.floor((nrows - 1) * grid.dy / dp + 1e-9)) + 1
+    xs = lx0 + dp * np.arange(lx)
+    ys = ly0 + dp * np.arange(ly)
+    return lx0, ly0, xs, ys
 
 
 def _closed_mask(grid):
@@ -185,16 +197,14 @@ def seed_particles(
     if not np.isfinite(smoothing_ratio) or smoothing_ratio <= 0.0:
         raise ValueError(f"smoothing_ratio must be positive, got {smoothing_ratio}")
     closed = _closed_mask(grid)
-    x0, y0, xs, ys = _lattice(grid, dp)
+    x0, y0 = float(grid.x_of_node[0]), float(grid.y_of_node[0])
+    lx0, ly0, xs, ys = _lattice(grid, dp)
     lat_x, lat_y = np.meshgrid(xs, ys)
     lat_x = np.ascontiguousarray(lat_x.reshape(-1))
     lat_y = np.ascontiguousarray(lat_y.reshape(-1))
-    dummy = np.zeros(grid.shape)
-    _, flag = sample_bed(
-        lat_x, lat_y, x0, y0, grid.dx, grid.dy, dummy, dummy, dummy, dummy, dummy, dummy,
-        closed,
-    )  # fmt: skip
-    lattice_ok = np.ascontiguousarray((flag == FLAG_OK).reshape(ys.size, xs.size))
+    # a lattice point is usable when its nearest node is open (the walls' rule)
+    code = locate(lat_x, lat_y, x0, y0, grid.dx, grid.dy, closed, False, False)
+    lattice_ok = np.ascontiguousarray((code == INSIDE).reshape(ys.size, xs.size))
     sets = []
     for phase, name in (("solid", solid_field), ("water", water_field)):
         if name not in grid.at_node:
@@ -214,7 +224,7 @@ def seed_particles(
         node_vol = np.ascontiguousarray((thick * grid.dx * grid.dy).reshape(grid.shape))
         lat_vol = np.zeros((ys.size, xs.size))
         bad = distribute_to_lattice(
-            node_vol, x0, y0, grid.dx, grid.dy, x0, y0, dp, lattice_ok, lat_vol
+            node_vol, x0, y0, grid.dx, grid.dy, lx0, ly0, dp, lattice_ok, lat_vol
         )
         if bad >= 0:
             raise ValueError(

@@ -116,6 +116,10 @@ def test_v7_outflow_is_tallied():
     assert flow.outflow_water_volume > 0.0
     assert flow.solid_volume + flow.outflow_solid_volume == pytest.approx(vs0, rel=1e-12)
     assert flow.water_volume + flow.outflow_water_volume == pytest.approx(vw0, rel=1e-12)
+    # particles in the outer half cells still reach the node fields
+    area = grid.dx * grid.dy
+    depth = grid.at_node["debris_flow__water_depth"]
+    assert np.sum(depth) * area == pytest.approx(flow.water_volume, rel=1e-12)
 
 
 @pytest.mark.xfail(
@@ -183,6 +187,9 @@ def test_no_release_builds_and_runs():
     assert flow.run_one_step(3.0) == 3.0
     assert flow.elapsed_time == 3.0
     assert np.all(grid.at_node["debris_flow__depth"] == 0.0)
+    assert flow.sample(np.array([1.0]), np.array([1.0]))[0].tolist() == [0.0]
+    assert flow.sample(np.zeros(0), np.zeros(0))[0].size == 0
+    assert flow.solid_state["h"].size == 0
 
 
 @pytest.mark.parametrize(

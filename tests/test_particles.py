@@ -6,12 +6,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from landlab import NodeStatus, RasterModelGrid
 
-from landlab_geoflow.bed_surface import FLAG_OK, BedSurface
+from landlab_geoflow.bed_surface import BedSurface
 from landlab_geoflow.grid_transfer import (
     TransferError,
     particle_depth_at_nodes,
     volume_weighted_mean_at_nodes,
 )
+from landlab_geoflow.kernels.boundaries import INSIDE, locate
 from landlab_geoflow.particles import ParticleSet, seed_particles
 
 
@@ -43,8 +44,9 @@ def test_seeded_volume_matches_integral(ratio, seed):
         exact = _integral(grid, name)
         assert abs(pset.total_volume - exact) <= 1e-12 * exact
         assert np.all(pset.volume > 0)
-        flags = BedSurface(grid).flags(pset.x, pset.y)
-        assert np.all(flags == FLAG_OK)
+        closed = (grid.status_at_node == NodeStatus.CLOSED).reshape(grid.shape)
+        code = locate(pset.x, pset.y, 100.0, 300.0, grid.dx, grid.dy, closed, False, False)
+        assert np.all(code == INSIDE)  # nearest node open: never in a wall
 
 
 def test_aligned_seeding_one_particle_per_node():
@@ -174,3 +176,13 @@ def test_fine_lattice_fills_release_cells_uniformly(ratio):
     xs, ys = grid.x_of_node[block], grid.y_of_node[block]
     assert solid.x.min() >= xs.min() - 7.5 and solid.x.max() < xs.max() + 7.5
     assert solid.y.min() >= ys.min() - 7.5 and solid.y.max() < ys.max() + 7.5
+
+
+@pytest.mark.parametrize("ratio", [1 / 2, 1 / 3])
+def test_fine_lattice_uniform_up_to_the_grid_edges(ratio):
+    grid = RasterModelGrid((6, 7), xy_spacing=2.0)
+    grid.add_full("debris_flow__release_solid_thickness", 0.5, at="node")
+    dp = 2.0 * ratio
+    solid, _ = seed_particles(grid, particle_spacing=dp)
+    assert solid.size == grid.number_of_nodes * round(1 / ratio) ** 2
+    np.testing.assert_allclose(solid.volume, 0.5 * dp * dp, rtol=1e-12)

@@ -26,10 +26,11 @@ def closure_point(hs, hw, two_layer, n_min, s_r):
     """Closure at one point: returns (n, alpha, h, h_air)."""
     if hs <= 0.0:
         return 1.0, 1.0, max(hw, 0.0), 0.0
-    if hw <= 0.0:
-        hw = 0.0
-        if not two_layer:  # dry mass in the previous model: no water table
+    if hw <= 0.0:  # dry mass: no water table (alpha = 0), no buoyancy
+        if not two_layer:
             return 0.0, 0.0, hs, 0.0
+        h = hs / (1.0 - n_min)
+        return n_min, 0.0, h, n_min * h
     n_raw = hw / (hs + hw)
     if not two_layer or n_raw >= n_min:
         return n_raw, 1.0, hs + hw, 0.0

@@ -17,7 +17,6 @@ import math
 
 from numba import njit
 
-SUPPORT = 2.0  # kernel support radius in smoothing lengths
 _SIG2 = 10.0 / (7.0 * math.pi)
 _SIG1 = 2.0 / 3.0
 

@@ -40,7 +40,7 @@ def height_newton(start, index, x, y, m, h, kappa, ell_lo, ell_hi, px, py, iters
     for i in prange(n):
         lo = ell_lo[i]
         hi_l = ell_hi[i]
-        hi = h[i] if h[i] > 0.0 else m[i] / (lo * lo)
+        hi = h[i] if h[i] > 0.0 else m[i] / lo**dim
         li = min(max(kappa * (m[i] / hi) ** (1.0 / dim), lo), hi_l)
         for _ in range(iters):
             s = 0.0
@@ -58,8 +58,8 @@ def height_newton(start, index, x, y, m, h, kappa, ell_lo, ell_hi, px, py, iters
                 a -= m[j] * r * dwdr_cubic(r, li, dim)
             res = hi - s
             clamped = li <= lo or li >= hi_l
-            if clamped:
-                hi = s
+            if clamped or s <= 0.0:
+                hi = s if s > 0.0 else m[i] / hi_l**dim
             else:
                 den = dim * res + a
                 if den > 0.0:

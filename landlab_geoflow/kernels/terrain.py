@@ -32,7 +32,7 @@ FLAG_CLOSED = 2
 
 
 @njit(cache=True)
-def _d1(z, closed, j, i, dj, di, n, h):
+def _d1(z, closed, j, i, dj, di, h):
     """First derivative along (dj, di) at node (j, i), avoiding closed nodes."""
     jp, ip, jm, im = j + dj, i + di, j - dj, i - di
     up = 0 <= jp < z.shape[0] and 0 <= ip < z.shape[1] and not closed[jp, ip]
@@ -111,15 +111,15 @@ def nodal_bed_derivatives(z, closed, dx, dy):
         for i in range(nx):
             if closed[j, i]:
                 continue
-            zx[j, i] = _d1(z, closed, j, i, 0, 1, nx, dx)
-            zy[j, i] = _d1(z, closed, j, i, 1, 0, ny, dy)
+            zx[j, i] = _d1(z, closed, j, i, 0, 1, dx)
+            zy[j, i] = _d1(z, closed, j, i, 1, 0, dy)
             zxx[j, i] = _d2(z, closed, j, i, 0, 1, dx)
             zyy[j, i] = _d2(z, closed, j, i, 1, 0, dy)
     for j in prange(ny):
         for i in range(nx):
             if closed[j, i]:
                 continue
-            zxy[j, i] = _d1(zx, closed, j, i, 1, 0, ny, dy)
+            zxy[j, i] = _d1(zx, closed, j, i, 1, 0, dy)
     return zx, zy, zxx, zxy, zyy
 
 
