@@ -19,7 +19,7 @@ from landlab import Component, NodeStatus, RasterModelGrid
 from .bed_surface import BedSurface
 from .grid_transfer import particle_totals_at_nodes
 from .kernels.basal import coulomb_deceleration, manning_implicit, voellmy_acceleration
-from .kernels.boundaries import OUTSIDE, enforce_walls, wrap
+from .kernels.boundaries import OUTSIDE, enforce_walls, wall_kernel_fraction, wrap
 from .kernels.closure import closure, densities
 from .kernels.forces import momentum_sum, pressure_coefficients, terrain_acceleration
 from .kernels.interaction import drag_coefficient, interaction_update
@@ -153,6 +153,10 @@ class SPHTwoPhaseFlow(Component):
         ``g_eff = (g + w.K.w) / (1 + |grad b|^2)`` (default; consistent with
         bed-normal thin-layer theory on slopes, spec §8.2) or plain ``g`` (the
         shallow-water form, exactly well balanced for a lake at rest; spec V12).
+    wall_correction : bool
+        Divide the SPH heights of particles next to CLOSED nodes by the fraction of
+        their kernel over open cells (default True), so that walls do not lower the
+        heights and pull the flow toward them.
     dimension : {2, 1}
         2 (default): 2-D SPH in the horizontal plane. 1: 1-D SPH along x on a
         grid whose top and bottom edges are LOOPED; particles at the same x in
@@ -246,6 +250,7 @@ class SPHTwoPhaseFlow(Component):
         time_scheme="rk4",
         dimension=2,
         pressure_gravity="bed_normal",
+        wall_correction=True,
     ):
         if not isinstance(grid, RasterModelGrid):
             raise ValueError("SPHTwoPhaseFlow needs a RasterModelGrid")
@@ -305,6 +310,7 @@ class SPHTwoPhaseFlow(Component):
             raise ValueError(f"dimension must be 1 or 2, got {dimension!r}")
         self._dim = int(dimension)
 
+        self._wall_correction = bool(wall_correction)
         self._two_layer = False
         self._n_min = 0.0
         self._s_r = 0.0
@@ -665,7 +671,7 @@ class SPHTwoPhaseFlow(Component):
         hi = np.maximum(np.minimum(ell_prev * skin, self._ell_cap), lo)
         return lo, hi
 
-    def _heights(self, p, x, y, h_prev, lo, hi, pairs):
+    def _heights(self, p, x, y, h_prev, lo, hi, pairs, gamma, aghost):
         with self._tick("summation"):
             h, ell, om = height_newton(
                 pairs[0],
@@ -682,6 +688,8 @@ class SPHTwoPhaseFlow(Component):
                 self._newton_iterations,
                 1e-6,
                 self._kper[2],
+                gamma,
+                aghost,
             )
         return h, ell, om
 
@@ -703,8 +711,26 @@ class SPHTwoPhaseFlow(Component):
             lists = self._build_lists(xs, kys, ells0, xw, kyw, ellw0)
         ss, ww, sw, ws = lists["ss"], lists["ww"], lists["sw"], lists["ws"]
         los, his, low, hiw = lists["los"], lists["his"], lists["low"], lists["hiw"]
-        hs, ells, oms = self._heights(s, xs, kys, hs0, los, his, ss) if s.size else (e, e, e)
-        hw, ellw, omw = self._heights(w, xw, kyw, hw0, low, hiw, ww) if w.size else (e, e, e)
+        gam_s, gam_w = np.ones(s.size), np.ones(w.size)
+        wall_s = wall_w = None
+        if self._wall_correction and self._closed.any():
+            g, cl = self._grid, self._closed
+            if s.size:
+                gam_s, *wall_s = wall_kernel_fraction(
+                    xs, kys, ells0, self._x0, self._y0, g.dx, g.dy, cl, self._dim
+                )
+            if w.size:
+                gam_w, *wall_w = wall_kernel_fraction(
+                    xw, kyw, ellw0, self._x0, self._y0, g.dx, g.dy, cl, self._dim
+                )
+        ag_s = wall_s[2] if wall_s is not None else np.zeros(s.size)
+        ag_w = wall_w[2] if wall_w is not None else np.zeros(w.size)
+        hs, ells, oms = (
+            self._heights(s, xs, kys, hs0, los, his, ss, gam_s, ag_s) if s.size else (e, e, e)
+        )
+        hw, ellw, omw = (
+            self._heights(w, xw, kyw, hw0, low, hiw, ww, gam_w, ag_w) if w.size else (e, e, e)
+        )
         if s.size and w.size:
             with self._tick("summation"):
                 hw_at_s = cross_height(
@@ -716,10 +742,12 @@ class SPHTwoPhaseFlow(Component):
         else:
             hw_at_s = np.zeros(s.size)
             hs_at_w = np.zeros(w.size)
+        # kernel truncation at walls: cross heights over the open part of the support
+        hw_at_s, hs_at_w = hw_at_s / gam_s, hs_at_w / gam_w
         tl, nmin, sr = self._two_layer, self._n_min, self._s_r
-        for key, p, x, y, ky, vx, vy, hp, ell, om, hc, pairs_cross in (
-            ("s", s, xs, ys, kys, vsx, vsy, hs, ells, oms, hw_at_s, sw),
-            ("w", w, xw, yw, kyw, vwx, vwy, hw, ellw, omw, hs_at_w, ws),
+        for key, p, x, y, ky, vx, vy, hp, ell, om, hc, pairs_cross, wall in (
+            ("s", s, xs, ys, kys, vsx, vsy, hs, ells, oms, hw_at_s, sw, wall_s),
+            ("w", w, xw, yw, kyw, vwx, vwy, hw, ellw, omw, hs_at_w, ws, wall_w),
         ):
             if p.size == 0:
                 data[key] = None
@@ -773,6 +801,10 @@ class SPHTwoPhaseFlow(Component):
                 self._av,
                 *per,
             )
+            if wall is not None:  # wall cells as mirror ghosts: their pressure force
+                coef = np.where(hp > 0.0, 2.0 * pc / (om * np.where(hp > 0.0, hp, 1.0)), 0.0)
+                fx = fx - coef * wall[0]
+                fy = fy - coef * wall[1]
             if self._bed is None:
                 ax = fx + self._g * math.sin(self._slope)
                 ay = fy

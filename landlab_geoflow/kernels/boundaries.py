@@ -86,3 +86,82 @@ def wrap(x, xmin, period):
         return
     for k in range(x.shape[0]):
         x[k] = xmin + (x[k] - xmin) - period * math.floor((x[k] - xmin) / period)
+
+
+@njit(cache=True, parallel=True)
+def wall_kernel_fraction(px, py, ell, x0, y0, dx, dy, closed, dim):
+    """Kernel truncation by walls: open fraction of the support and the wall gradient sum.
+
+    By quadrature over the node cells within each particle's support (nodes
+    beyond the grid take the status of the nearest edge node):
+
+    * ``gamma = sum_open W / sum_all W``: 1 away from walls, about 1/2 on a straight
+      wall; the SPH height over the open part of the support is ``h / gamma``.
+    * ``(gx, gy) = sum_closed dx dy grad_i W``: the wall cells acting as ghost
+      particles that carry the particle's own height and pressure (a mirror
+      wall); their pressure force is ``-2 P_i / (Omega_i h_i) (gx, gy)``.
+    * ``ag = -sum_closed dx dy r dW/dr``: the ghosts' share of the grad-h sum
+      alpha per unit height (alpha_i += h_i ag_i), so that Omega is the same on
+      both sides of a wall.
+
+    Returns
+    -------
+    gamma, gx, gy, ag : ndarray
+    """
+    ny, nx = closed.shape
+    n = px.shape[0]
+    gam = np.ones(n)
+    gx = np.zeros(n)
+    gy = np.zeros(n)
+    ag = np.zeros(n)
+    if dim == 1:
+        return gam, gx, gy, ag
+    sig = 10.0 / (7.0 * math.pi)
+    for k in prange(n):
+        lk = ell[k]
+        r = 2.0 * lk
+        i0 = int(math.floor((px[k] - r - x0) / dx))
+        i1 = int(math.ceil((px[k] + r - x0) / dx))
+        j0 = int(math.floor((py[k] - r - y0) / dy))
+        j1 = int(math.ceil((py[k] + r - y0) / dy))
+        any_closed = False
+        for j in range(j0, j1 + 1):
+            for i in range(i0, i1 + 1):
+                if closed[min(max(j, 0), ny - 1), min(max(i, 0), nx - 1)]:
+                    any_closed = True
+        if not any_closed:
+            continue
+        tot = 0.0
+        opn = 0.0
+        sx = 0.0
+        sy = 0.0
+        sa = 0.0
+        for j in range(j0, j1 + 1):
+            for i in range(i0, i1 + 1):
+                ddx = px[k] - (x0 + i * dx)
+                ddy = py[k] - (y0 + j * dy)
+                rr = math.sqrt(ddx * ddx + ddy * ddy)
+                q = rr / lk
+                if q >= 2.0:
+                    continue
+                if q < 1.0:
+                    w = 1.0 - 1.5 * q * q + 0.75 * q * q * q
+                    dw = -3.0 * q + 2.25 * q * q
+                else:
+                    w = 0.25 * (2.0 - q) ** 3
+                    dw = -0.75 * (2.0 - q) ** 2
+                tot += w
+                if closed[min(max(j, 0), ny - 1), min(max(i, 0), nx - 1)]:
+                    if rr > 0.0:
+                        g = sig / (lk * lk * lk) * dw / rr * dx * dy
+                        sx += g * ddx
+                        sy += g * ddy
+                        sa -= g * rr * rr
+                else:
+                    opn += w
+        if tot > 0.0:
+            gam[k] = max(opn / tot, 0.25)
+        gx[k] = sx
+        gy[k] = sy
+        ag[k] = sa
+    return gam, gx, gy, ag

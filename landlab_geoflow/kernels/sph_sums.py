@@ -16,7 +16,9 @@ from .sph_kernel import dwdr_cubic, w_cubic
 
 
 @njit(cache=True, parallel=True, fastmath=True)
-def height_newton(start, index, x, y, m, h, kappa, ell_lo, ell_hi, px, py, iters, tol, dim):
+def height_newton(
+    start, index, x, y, m, h, kappa, ell_lo, ell_hi, px, py, iters, tol, dim, gamma, aghost
+):
     """Heights h_i = sum_j m_j W(r_ij, l_i) with l_i = kappa (m_i / h_i)^(1/dim).
 
     Rodriguez-Paz & Bonet (2005) Newton iteration on the coupled height and
@@ -25,6 +27,9 @@ def height_newton(start, index, x, y, m, h, kappa, ell_lo, ell_hi, px, py, iters
     smoothing length of particle i is kept in ``[ell_lo[i], ell_hi[i]]`` (the
     pair list must hold every neighbour within ``2 ell_hi``); a particle whose
     length hits a bound keeps the plain summation height for that length.
+    ``gamma`` (1 away from walls) is the open fraction of each kernel: height sums
+    are divided by it, so walls do not lower the heights (kernel truncation);
+    ``aghost`` is the wall ghosts' share of alpha per unit height (0 away from walls).
 
     Returns
     -------
@@ -56,6 +61,8 @@ def height_newton(start, index, x, y, m, h, kappa, ell_lo, ell_hi, px, py, iters
                 r = math.sqrt(r2)
                 s += m[j] * w_cubic(r, li, dim)
                 a -= m[j] * r * dwdr_cubic(r, li, dim)
+            s /= gamma[i]
+            a += s * aghost[i]
             res = hi - s
             clamped = li <= lo or li >= hi_l
             if clamped or s <= 0.0:
@@ -85,6 +92,8 @@ def height_newton(start, index, x, y, m, h, kappa, ell_lo, ell_hi, px, py, iters
             r = math.sqrt(r2)
             s += m[j] * w_cubic(r, li, dim)
             a -= m[j] * r * dwdr_cubic(r, li, dim)
+        s /= gamma[i]
+        a += s * aghost[i]
         h_out[i] = s
         ell_out[i] = li
         om = a / (dim * s) if s > 0.0 else 1.0
