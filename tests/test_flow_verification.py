@@ -236,3 +236,19 @@ def test_particle_views_are_read_only_and_rk2_option():
     assert np.isfinite(grid.at_node["debris_flow__maximum_impact_pressure"]).all()
     arrival = grid.at_node["debris_flow__arrival_time"]
     assert np.nanmin(arrival) == 0.0
+
+
+@pytest.mark.parametrize("wall_correction, ok", [(True, True), (False, False)])
+def test_water_at_rest_in_a_walled_box(wall_correction, ok):
+    """Walls: kernel-truncation correction and mirror-ghost pressure keep a pool at rest."""
+    grid = RasterModelGrid((16, 20), xy_spacing=0.1)
+    grid.set_closed_boundaries_at_grid_edges(True, True, True, True)
+    grid.add_zeros("topographic__elevation", at="node")
+    hw = grid.add_zeros("debris_flow__release_water_thickness", at="node")
+    hw[grid.status_at_node != NodeStatus.CLOSED] = 0.4
+    flow = SPHTwoPhaseFlow(grid, wall_correction=wall_correction)
+    flow.run_one_step(5.0)
+    w = flow.water_particles
+    still = bool(np.hypot(w.vx, w.vy).max() <= 1e-3 * math.sqrt(G * 0.4))
+    level = bool(np.allclose(w.height, 0.4, rtol=1e-3))
+    assert (still and level) is ok  # without the correction the walls pull the pool apart
