@@ -3,8 +3,9 @@
 Geometry (from the experiment's sketch, dimensions in m): a reservoir 6.75 m
 long and 3.6 m wide with 0.40 m of water, a 0.8 m thick dam with a 1.0 m wide
 central gate at ``-0.8 <= x <= 0``, then the channel (3.6 m wide, 0.02 m of
-water at rest). Cross sections of reservoir and channel are trapezoidal: the
-bed rises 0.155 m over the outer 0.34 m on each side. A 0.8 m x 0.4 m building
+water at rest; the reservoir water fills the gate opening up to the gate at
+x = 0). Cross sections of reservoir and channel are trapezoidal: the bed rises
+0.155 m over the outer 0.34 m on each side. A 0.8 m x 0.4 m building
 stands in the channel, rotated 64 degrees; its corner b1 is 1.75 m from the
 right-bank wall (y = -0.05 m) and its corner b2 at x = 3.44 m (our reading of
 the sketch's dimension lines). Manning n = 0.01 s m^-1/3. The channel is cut at
@@ -77,7 +78,7 @@ def ucl_obstacle_grid(dx: float = 0.1, channel_length: float = 12.0) -> RasterMo
     closed = wall | dam | building
     grid.status_at_node[closed] = NodeStatus.CLOSED
     grid.status_at_node[(x > x1 - half) & ~closed] = NodeStatus.FIXED_VALUE
-    surface = np.where(x < -0.8, 0.40, 0.02)
+    surface = np.where(x < 0.0, 0.40, 0.02)  # the gate is the downstream face of the dam
     release = np.where(closed, 0.0, np.maximum(surface - z, 0.0))
     grid.add_field("debris_flow__release_water_thickness", release, at="node", units="m")
     return grid
