@@ -15,6 +15,7 @@ from contextlib import contextmanager
 
 import numpy as np
 from landlab import Component, NodeStatus, RasterModelGrid
+from scipy.ndimage import distance_transform_edt
 
 from .bed_surface import BedSurface
 from .grid_transfer import particle_totals_at_nodes
@@ -368,6 +369,12 @@ class SPHTwoPhaseFlow(Component):
         self._closed = np.ascontiguousarray(
             (g.status_at_node == NodeStatus.CLOSED).reshape(g.shape)
         )
+        if self._closed.any():  # distance of every node to the nearest wall node (m)
+            self._wall_dist = np.ascontiguousarray(
+                distance_transform_edt(~self._closed, sampling=(g.dy, g.dx))
+            )
+        else:
+            self._wall_dist = np.full(g.shape, np.inf)
         if self._slope is None:
             self._bed = BedSurface(g)
         else:
@@ -717,11 +724,29 @@ class SPHTwoPhaseFlow(Component):
             g, cl = self._grid, self._closed
             if s.size:
                 gam_s, *wall_s = wall_kernel_fraction(
-                    xs, kys, ells0, self._x0, self._y0, g.dx, g.dy, cl, self._dim
+                    xs,
+                    kys,
+                    ells0,
+                    self._x0,
+                    self._y0,
+                    g.dx,
+                    g.dy,
+                    cl,
+                    self._wall_dist,
+                    self._dim,
                 )
             if w.size:
                 gam_w, *wall_w = wall_kernel_fraction(
-                    xw, kyw, ellw0, self._x0, self._y0, g.dx, g.dy, cl, self._dim
+                    xw,
+                    kyw,
+                    ellw0,
+                    self._x0,
+                    self._y0,
+                    g.dx,
+                    g.dy,
+                    cl,
+                    self._wall_dist,
+                    self._dim,
                 )
         ag_s = wall_s[2] if wall_s is not None else np.zeros(s.size)
         ag_w = wall_w[2] if wall_w is not None else np.zeros(w.size)

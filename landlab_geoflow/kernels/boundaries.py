@@ -89,11 +89,13 @@ def wrap(x, xmin, period):
 
 
 @njit(cache=True, parallel=True)
-def wall_kernel_fraction(px, py, ell, x0, y0, dx, dy, closed, dim):
+def wall_kernel_fraction(px, py, ell, x0, y0, dx, dy, closed, wall_dist, dim):
     """Kernel truncation by walls: open fraction of the support and the wall gradient sum.
 
     By quadrature over the node cells within each particle's support (nodes
-    beyond the grid take the status of the nearest edge node):
+    beyond the grid take the status of the nearest edge node). ``wall_dist`` is the
+    distance (m) from each node to the nearest closed node: particles farther than
+    their support from any wall are skipped at once.
 
     * ``gamma = sum_open W / sum_all W``: 1 away from walls, about 1/2 on a straight
       wall; the SPH height over the open part of the support is ``h / gamma``.
@@ -120,6 +122,10 @@ def wall_kernel_fraction(px, py, ell, x0, y0, dx, dy, closed, dim):
     for k in prange(n):
         lk = ell[k]
         r = 2.0 * lk
+        inn = min(max(int(math.floor((px[k] - x0) / dx + 0.5)), 0), nx - 1)
+        jnn = min(max(int(math.floor((py[k] - y0) / dy + 0.5)), 0), ny - 1)
+        if wall_dist[jnn, inn] > r + 1.5 * max(dx, dy):
+            continue
         i0 = int(math.floor((px[k] - r - x0) / dx))
         i1 = int(math.ceil((px[k] + r - x0) / dx))
         j0 = int(math.floor((py[k] - r - y0) / dy))
