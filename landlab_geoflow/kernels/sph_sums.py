@@ -15,6 +15,26 @@ from .neighbours import min_image
 from .sph_kernel import dwdr_cubic, w_cubic
 
 
+@njit(cache=True, fastmath=True, inline="always")
+def _height_sums(i, start, index, x, y, m, li, px, py, dim, gamma, aghost):
+    """Wall-corrected height sum and grad-h sum alpha of particle i for length li."""
+    s = 0.0
+    a = 0.0
+    lim2 = 4.0 * li * li
+    for p in range(start[i], start[i + 1]):
+        j = index[p]
+        dx = min_image(x[i] - x[j], px)
+        dy = min_image(y[i] - y[j], py)
+        r2 = dx * dx + dy * dy
+        if r2 >= lim2:
+            continue
+        r = math.sqrt(r2)
+        s += m[j] * w_cubic(r, li, dim)
+        a -= m[j] * r * dwdr_cubic(r, li, dim)
+    s /= gamma[i]
+    return s, a + s * aghost[i]
+
+
 @njit(cache=True, parallel=True, fastmath=True)
 def height_newton(
     start, index, x, y, m, h, kappa, ell_lo, ell_hi, px, py, iters, tol, dim, gamma, aghost
@@ -48,21 +68,7 @@ def height_newton(
         hi = h[i] if h[i] > 0.0 else m[i] / lo**dim
         li = min(max(kappa * (m[i] / hi) ** (1.0 / dim), lo), hi_l)
         for _ in range(iters):
-            s = 0.0
-            a = 0.0
-            lim2 = 4.0 * li * li
-            for p in range(start[i], start[i + 1]):
-                j = index[p]
-                dx = min_image(x[i] - x[j], px)
-                dy = min_image(y[i] - y[j], py)
-                r2 = dx * dx + dy * dy
-                if r2 >= lim2:
-                    continue
-                r = math.sqrt(r2)
-                s += m[j] * w_cubic(r, li, dim)
-                a -= m[j] * r * dwdr_cubic(r, li, dim)
-            s /= gamma[i]
-            a += s * aghost[i]
+            s, a = _height_sums(i, start, index, x, y, m, li, px, py, dim, gamma, aghost)
             res = hi - s
             clamped = li <= lo or li >= hi_l
             if clamped or s <= 0.0:
@@ -79,21 +85,7 @@ def height_newton(
             if done:
                 break
         # final consistent summation with the final length
-        s = 0.0
-        a = 0.0
-        lim2 = 4.0 * li * li
-        for p in range(start[i], start[i + 1]):
-            j = index[p]
-            dx = min_image(x[i] - x[j], px)
-            dy = min_image(y[i] - y[j], py)
-            r2 = dx * dx + dy * dy
-            if r2 >= lim2:
-                continue
-            r = math.sqrt(r2)
-            s += m[j] * w_cubic(r, li, dim)
-            a -= m[j] * r * dwdr_cubic(r, li, dim)
-        s /= gamma[i]
-        a += s * aghost[i]
+        s, a = _height_sums(i, start, index, x, y, m, li, px, py, dim, gamma, aghost)
         h_out[i] = s
         ell_out[i] = li
         om = a / (dim * s) if s > 0.0 else 1.0
