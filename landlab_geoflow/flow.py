@@ -164,6 +164,30 @@ class SPHTwoPhaseFlow(Component):
         different rows act as one column (mass per unit width = volume / strip
         width), as in the paper's 1-D dam break and the analytic tests.
 
+    Notes
+    -----
+    Per phase, with ``Pi_w = 1/2 rho_w g_n alpha^2 h^2 + alpha h dp_mean`` and
+    ``T = 1/2 g_n h^2 [rho_2 (1 - alpha^2) + rho_1 alpha^2]``::
+
+        dv_s/dt = -(1/h_s) grad[(T - n Pi_w)/rho_s] - (Pi_w/(rho_s h_s)) grad n - tau_s + a_bed
+                  + (C/(rho_s h_s)) (v_w - v_s)
+        dv_w/dt = -(1/h_w) grad[n Pi_w/rho_w]   + (Pi_w/(rho_w h_w)) grad n - tau_w + a_bed
+                  - (C/(rho_w h_w)) (v_w - v_s)
+
+    with ``C = (h_w/n) n (1-n)(rho_s - rho_w) g / (V_T n^m)``, Coulomb friction
+    ``tan(phi) max(0, rho' g_n h - dp_b)`` on the solid and Manning on the water.
+    The equations as implemented, every choice where the paper is ambiguous and
+    the verification numbers are on the theory page ``docs/flow.md``.
+
+    References
+    ----------
+    Moussavi Tayyebi, S., Pastor, M., Hernandez, A., Gao, L., Martin Stickle, M.,
+    Yifru, A. L., Thakur, V. (2022). Two-Phase Two-Layer Depth-Integrated SPH-FD
+    Model: Application to Lahars and Debris Flows. Land 11(10), 1629.
+
+    Rodriguez-Paz, M., Bonet, J. (2005). A corrected smooth particle hydrodynamics
+    formulation of the shallow-water equations. Computers & Structures 83, 1396-1410.
+
     Examples
     --------
     >>> import numpy as np
