@@ -403,6 +403,7 @@ class SPHTwoPhaseFlow(Component):
             self._bed = BedSurface(g)
         else:
             self._bed = None
+        self._bc_code = g.bc_set_code
 
     # ---------------------------------------------------------- public state
     @property
@@ -594,6 +595,9 @@ class SPHTwoPhaseFlow(Component):
         dt = float(dt)
         if not (dt >= 0.0 and np.isfinite(dt)):
             raise ValueError(f"dt must be a finite non-negative number, got {dt}")
+        if self._grid.bc_set_code != self._bc_code:  # node status changed: new walls
+            self._setup_domain()
+            self._update_cache()
         remaining = dt
         while remaining > 1e-14 * max(dt, 1.0):
             sub = min(self.calc_time_step(), remaining)

@@ -252,3 +252,16 @@ def test_water_at_rest_in_a_walled_box(wall_correction, ok):
     still = bool(np.hypot(w.vx, w.vy).max() <= 1e-3 * math.sqrt(G * 0.4))
     level = bool(np.allclose(w.height, 0.4, rtol=1e-3))
     assert (still and level) is ok  # without the correction the walls pull the pool apart
+
+
+def test_walls_follow_node_status_changes():
+    grid = RasterModelGrid((8, 30), xy_spacing=1.0)
+    grid.set_closed_boundaries_at_grid_edges(True, True, True, True)
+    grid.add_zeros("topographic__elevation", at="node")
+    hw = grid.add_zeros("debris_flow__release_water_thickness", at="node")
+    hw[(grid.x_of_node > 0) & (grid.x_of_node < 8) & (grid.status_at_node != 4)] = 1.0
+    flow = SPHTwoPhaseFlow(grid)
+    grid.status_at_node[(grid.x_of_node == 10)] = NodeStatus.CLOSED  # a new dam
+    flow.run_one_step(10.0)
+    assert flow.water_particles.x.max() < 10.0 - 0.5 + 1e-9
+    assert flow.water_volume == pytest.approx(7 * 6 * 1.0, rel=1e-12)
