@@ -1053,9 +1053,7 @@ class SPHTwoPhaseFlow(Component):
             cx = np.floor((p.x - self._xmin) / cell).astype(np.int64)
             cy = np.floor((p.y - self._ymin) / cell).astype(np.int64)
             order = np.lexsort((p.x, cx, cy))
-            sorted_p = p.select(np.ones(p.size, dtype=bool))
-            for name, arr in p.arrays().items():
-                setattr(sorted_p, name, np.ascontiguousarray(arr[order]))
+            sorted_p = ParticleSet(p.phase, **{k: a[order] for k, a in p.arrays().items()})
             if key == "s":
                 self._s = sorted_p
                 self._sid = self._sid[order]
@@ -1275,6 +1273,7 @@ class SPHTwoPhaseFlow(Component):
         at["debris_flow__water_depth"][:] = hw
         at["debris_flow__depth"][:] = h
         at["debris_flow__porosity"][:] = np.where(h > 0.0, n, 0.0)
+        only_w = (vs <= 0) & (vw > 0)  # water-only nodes report the water's values
         ux = np.zeros(g.number_of_nodes)
         uy = np.zeros(g.number_of_nodes)
         if s.size:
@@ -1283,7 +1282,6 @@ class SPHTwoPhaseFlow(Component):
             np.divide(sy, vs, out=uy, where=vs > 0)
         if w.size:
             wx, wy = self._node_totals(w, w.volume * w.vx), self._node_totals(w, w.volume * w.vy)
-            only_w = (vs <= 0) & (vw > 0)
             ux[only_w] = wx[only_w] / vw[only_w]
             uy[only_w] = wy[only_w] / vw[only_w]
         at["debris_flow__x_velocity"][:] = ux
@@ -1300,7 +1298,6 @@ class SPHTwoPhaseFlow(Component):
             c = self._cache["w"]
             p_part = self._rho_w * c["g_n"] * c["alpha"] * c["h"]
             num = self._node_totals(w, w.volume * p_part)
-            only_w = (vs <= 0) & (vw > 0)
             pb[only_w] = num[only_w] / vw[only_w]
         at["debris_flow__basal_pore_pressure"][:] = pb
         _, _, rhob, _ = densities(n, alpha, self._rho_s, self._rho_w, self._s_r)
