@@ -15,6 +15,8 @@ Examples
 
 from __future__ import annotations
 
+import inspect
+
 import numpy as np
 from landlab import RasterModelGrid
 
@@ -82,7 +84,7 @@ def check_component(cls, construct: bool = True) -> list[str]:
     if construct and not problems:
         grid = _add_inputs(cls, RasterModelGrid((10, 10)))
         try:
-            cls(grid)
+            cls(grid, **_coupling_arguments(cls, grid))
         except Exception as exc:  # noqa: BLE001 - report any failure as a violation
             return problems + [f"{name}: cannot be built from zero inputs: {exc!r}"]
         for field, meta in info.items():
@@ -96,6 +98,25 @@ def check_component(cls, construct: bool = True) -> list[str]:
                         f" expected {meta['dtype']}"
                     )
     return problems
+
+
+def _coupling_arguments(cls, grid) -> dict:
+    """Process components act on a flow (and a screen on a pore column): build those.
+
+    A component whose constructor takes ``flow`` gets an empty SPHTwoPhaseFlow on
+    the same grid (zero inputs: no release); ``pore`` is given as None.
+    """
+    params = inspect.signature(cls.__init__).parameters
+    kw = {}
+    if "flow" in params:
+        from .flow import SPHTwoPhaseFlow
+
+        if "topographic__elevation" not in grid.at_node:
+            grid.add_zeros("topographic__elevation", at="node")
+        kw["flow"] = SPHTwoPhaseFlow(grid)
+    if "pore" in params:
+        kw["pore"] = None
+    return kw
 
 
 def check_shared_docs(components, reference_components) -> list[str]:

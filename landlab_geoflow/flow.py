@@ -424,6 +424,31 @@ class SPHTwoPhaseFlow(Component):
         return _ReadOnlyParticles(self._w, self._wid)
 
     @property
+    def solid_density(self) -> float:
+        """Grain density rho_s (kg/m3)."""
+        return self._rho_s
+
+    @property
+    def water_density(self) -> float:
+        """Pore-water density rho_w (kg/m3)."""
+        return self._rho_w
+
+    @property
+    def gravity(self) -> float:
+        """Gravitational acceleration g (m/s2)."""
+        return self._g
+
+    @property
+    def terminal_velocity(self) -> float:
+        """Terminal (settling) velocity V_T of the drag law (m/s)."""
+        return self._vt
+
+    @property
+    def drag_exponent(self) -> float:
+        """Exponent m of the drag law (eq 35)."""
+        return self._m_exp
+
+    @property
     def solid_volume(self) -> float:
         """Solid volume in the domain (m3)."""
         return float(self._s.volume.sum())
@@ -539,7 +564,7 @@ class SPHTwoPhaseFlow(Component):
             raise ValueError("pore pressures must be finite")
         self._dp_b = b.copy()
         self._dp_mean = m.copy()
-        self._update_cache()
+        self._refresh_cache()
 
     def set_particle_velocity(self, phase: str, vx, vy):
         """Set the velocity (m/s) of every particle of ``phase`` ("solid" or "water").
@@ -555,7 +580,7 @@ class SPHTwoPhaseFlow(Component):
             raise ValueError("velocities must be finite")
         p.vx = np.ascontiguousarray(vx, dtype=np.float64).copy()
         p.vy = np.ascontiguousarray(vy, dtype=np.float64).copy()
-        self._update_cache()
+        self._refresh_cache()
 
     @property
     def basal_excess_pore_pressure(self):
@@ -573,7 +598,7 @@ class SPHTwoPhaseFlow(Component):
         self._two_layer = bool(two_layer)
         self._n_min = float(min_porosity)
         self._s_r = float(upper_layer_saturation)
-        self._update_cache()
+        self._refresh_cache()
 
     # -------------------------------------------------------------- stepping
     def calc_time_step(self) -> float:
@@ -728,12 +753,16 @@ class SPHTwoPhaseFlow(Component):
             )
         return h, ell, om
 
-    def _evaluate(self, xs, ys, vsx, vsy, xw, yw, vwx, vwy, hs0, ells0, hw0, ellw0, lists=None):
+    def _evaluate(
+        self, xs, ys, vsx, vsy, xw, yw, vwx, vwy, hs0, ells0, hw0, ellw0, lists=None, fixed=None
+    ):
         """All explicit accelerations and per-particle data at one stage.
 
         ``lists`` are the pair lists of the step's first stage (Verlet lists with a
         skin); they are reused while no particle has moved more than the skin allows,
-        else rebuilt.
+        else rebuilt. ``fixed`` (the grad-h factors of both phases) keeps the given
+        heights and smoothing lengths instead of iterating them (a refresh after a
+        change of closure, pore pressure or velocity at fixed positions).
         """
         s, w = self._s, self._w
         data = {}
@@ -778,12 +807,16 @@ class SPHTwoPhaseFlow(Component):
                 )
         ag_s = wall_s[2] if wall_s is not None else np.zeros(s.size)
         ag_w = wall_w[2] if wall_w is not None else np.zeros(w.size)
-        hs, ells, oms = (
-            self._heights(s, xs, kys, hs0, los, his, ss, gam_s, ag_s) if s.size else (e, e, e)
-        )
-        hw, ellw, omw = (
-            self._heights(w, xw, kyw, hw0, low, hiw, ww, gam_w, ag_w) if w.size else (e, e, e)
-        )
+        if fixed is not None:
+            hs, ells, oms = (hs0, ells0, fixed[0]) if s.size else (e, e, e)
+            hw, ellw, omw = (hw0, ellw0, fixed[1]) if w.size else (e, e, e)
+        else:
+            hs, ells, oms = (
+                self._heights(s, xs, kys, hs0, los, his, ss, gam_s, ag_s) if s.size else (e, e, e)
+            )
+            hw, ellw, omw = (
+                self._heights(w, xw, kyw, hw0, low, hiw, ww, gam_w, ag_w) if w.size else (e, e, e)
+            )
         if s.size and w.size:
             with self._tick("summation"):
                 hw_at_s = cross_height(
@@ -886,6 +919,7 @@ class SPHTwoPhaseFlow(Component):
             data[key] = dict(
                 hp=hp,
                 ell=ell,
+                om=om,
                 hcross=hc,
                 n=n,
                 alpha=alpha,
@@ -949,6 +983,22 @@ class SPHTwoPhaseFlow(Component):
             w.smoothing_length,
         )
         self._store_heights(self._cache)
+
+    def _refresh_cache(self):
+        """Re-evaluate forces and closure at fixed positions, heights and lengths."""
+        c = self._cache
+        if c is None or (c["s"] is None and c["w"] is None):
+            self._update_cache()
+            return
+        s, w = self._s, self._w
+        e = np.zeros(0)
+        oms = c["s"]["om"] if c["s"] is not None else e
+        omw = c["w"]["om"] if c["w"] is not None else e
+        self._cache = self._evaluate(
+            s.x, s.y, s.vx, s.vy, w.x, w.y, w.vx, w.vy,
+            s.height, s.smoothing_length, w.height, w.smoothing_length,
+            lists=c["lists"], fixed=(oms, omw),
+        )  # fmt: skip
 
     def _store_heights(self, data):
         for key, p in (("s", self._s), ("w", self._w)):

@@ -1,0 +1,177 @@
+"""The paper's dam break (model-spec V8) as a reusable case: Dewatering and the previous model."""
+
+import numpy as np
+import pytest
+
+from landlab_geoflow.cases import CaseResult
+from landlab_geoflow.cases.dam_break import (
+    FRONT_DEPTH,
+    profiles,
+    seed_dam_break,
+    seed_dam_break_model,
+)
+
+N_MIN = 0.40
+
+
+@pytest.fixture(scope="module")
+def two_layer():
+    return seed_dam_break("two_layer", consolidation=False)
+
+
+@pytest.fixture(scope="module")
+def previous():
+    return seed_dam_break("previous", consolidation=False)
+
+
+def _prof(result, t):
+    p = profiles(result.snapshots).sel(time=t)
+    return {k: p[k].values for k in p.data_vars} | {"x": p.x.values}
+
+
+def test_case_result_shape(two_layer):
+    assert isinstance(two_layer, CaseResult)
+    assert two_layer.snapshots.time.values.tolist() == [0.0, 1.5, 3.0, 10.0]
+    for name in ("debris_flow__solid_depth", "debris_flow__porosity",
+                 "debris_flow__saturated_fraction"):  # fmt: skip
+        assert two_layer.snapshots[name].dims == ("time", "y", "x")
+    assert "debris_flow__saturated_fraction" in two_layer.grid.at_node
+
+
+def test_initial_state_saturated(two_layer):
+    p = _prof(two_layer, 0.0)
+    wet = p["height"] > FRONT_DEPTH
+    assert np.allclose(p["porosity"][wet], 0.42, atol=1e-9)
+    assert np.all(p["saturated_fraction"][wet] == 1.0)
+
+
+def test_paper_heights_start_at_the_floor():
+    grid, flow, _ = seed_dam_break_model("two_layer", composition="paper_heights",
+                                         particle_spacing=0.5, consolidation=False)  # fmt: skip
+    assert np.allclose(flow.solid_state["n"], 0.40, atol=1e-9)
+
+
+def test_porosity_floor_and_desaturation(two_layer):
+    assert two_layer.summary["min_porosity"] >= N_MIN - 1e-12
+    ds = two_layer.snapshots
+    wet = ds["debris_flow__depth"].values > FRONT_DEPTH
+    assert ds["debris_flow__porosity"].values[wet].min() >= N_MIN - 1e-12
+    a = ds["debris_flow__saturated_fraction"].values
+    assert a.min() >= 0.0 and a.max() <= 1.0
+
+
+def test_front_wetter_back_drier_at_1_5_s(two_layer):
+    p = _prof(two_layer, 1.5)
+    solid = p["solid_height"] > FRONT_DEPTH
+    xs = p["x"][solid]
+    front = solid & (p["x"] < xs.min() + 3.0)
+    back = solid & (p["x"] > 0.5 * (xs.min() + xs.max()))  # the back half
+    assert p["porosity"][front].max() > 0.42
+    assert p["porosity"][back].min() < 0.42
+
+
+def test_desaturated_where_floor_reached(two_layer):
+    for t in (1.5, 3.0, 10.0):
+        p = _prof(two_layer, t)
+        hs, hw = p["solid_height"], p["water_height"]
+        raw = np.where(hs + hw > 0, hw / np.where(hs + hw > 0, hs + hw, 1.0), 1.0)
+        low = (hs > FRONT_DEPTH) & (raw < N_MIN - 1e-9)
+        if not low.any():
+            continue
+        assert np.allclose(p["porosity"][low], N_MIN, atol=1e-12)
+        assert np.all(p["saturated_fraction"][low] < 1.0)
+        assert np.all(p["height"][low] > hs[low] + hw[low])
+        assert np.allclose(p["air_height"][low], p["height"][low] - hs[low] - hw[low], atol=1e-9)
+    p = _prof(two_layer, 10.0)
+    back = (p["solid_height"] > FRONT_DEPTH) & (p["x"] > 15.0)
+    assert back.any() and p["saturated_fraction"][back].max() < 0.99  # the back is dewatered
+
+
+def test_water_leads_and_separates(two_layer):
+    snaps = {s["time_s"]: s for s in two_layer.summary["snapshots"]}
+    assert snaps[3.0]["separation_m"] > 0.0
+    assert snaps[10.0]["separation_m"] > snaps[3.0]["separation_m"]
+    assert snaps[10.0]["porosity_at_water_front"] >= 0.99
+    p = _prof(two_layer, 3.0)
+    pure = (p["water_height"] > FRONT_DEPTH) & (p["solid_height"] <= 0.0)
+    assert pure.any() and np.all(p["porosity"][pure] == 1.0)
+
+
+def test_solid_nearly_at_rest_at_10_s_water_moving(two_layer):
+    s = two_layer.summary
+    assert s["final_max_solid_speed"] <= 0.05 * s["max_solid_speed"]
+    w = two_layer.components["flow"].water_particles
+    assert np.abs(w.vx).max() > 0.1  # the water keeps flowing
+
+
+def test_drained_basal_pressure(two_layer):
+    dp = two_layer.grid.at_node["debris_flow__basal_excess_pore_pressure"]
+    st = two_layer.components["flow"].solid_state
+    scale = float(np.max(st["rho_prime"] * st["g_n"] * st["h"]))
+    assert np.abs(dp).max() <= 0.01 * scale
+
+
+def test_volumes_conserved(two_layer, previous):
+    for r in (two_layer, previous):
+        s = r.summary
+        assert abs(s["solid_volume_balance"]) <= 1e-12 * s["solid_volume_initial"]
+        assert abs(s["water_volume_balance"]) <= 1e-12 * s["water_volume_initial"]
+
+
+def test_previous_model_compacts_below_floor(previous):
+    assert previous.summary["min_porosity"] < N_MIN - 1e-3
+    p = _prof(previous, 10.0)
+    solid = p["solid_height"] > FRONT_DEPTH
+    assert p["porosity"][solid].min() < N_MIN
+    hs, hw = p["solid_height"], p["water_height"]
+    assert np.allclose(p["height"], hs + hw, atol=1e-12)  # no air
+    assert np.all(previous.components["flow"].solid_state["alpha"] == 1.0)
+
+
+def test_models_identical_until_floor():
+    """Step by step, bit for bit, until a porosity first reaches n_min."""
+    _, fa, pa = seed_dam_break_model("two_layer", particle_spacing=0.4)
+    _, fb, pb = seed_dam_break_model("previous", particle_spacing=0.4)
+    steps = 0
+    while True:
+        dt = fa.calc_time_step()
+        assert dt == fb.calc_time_step()
+        for f, procs in ((fa, pa), (fb, pb)):
+            f.run_one_step(dt)
+            for c in procs:
+                c.run_one_step(dt)
+        nb = min(fb.solid_state["n"].min(), fb._cache["w"]["n"].min())
+        if nb < N_MIN:
+            break
+        steps += 1
+        for ph in ("solid_particles", "water_particles"):
+            a, b = getattr(fa, ph), getattr(fb, ph)
+            assert np.array_equal(a.x, b.x) and np.array_equal(a.vx, b.vx)
+            assert np.array_equal(a.height, b.height)
+    assert steps > 50
+    # afterwards they differ
+    for _ in range(20):
+        dt = fa.calc_time_step()
+        for f, procs in ((fa, pa), (fb, pb)):
+            f.run_one_step(dt)
+            for c in procs:
+                c.run_one_step(dt)
+    assert not np.array_equal(fa.solid_particles.x, fb.solid_particles.x)
+
+
+def test_separation_grows_with_terminal_velocity(two_layer):
+    fast = seed_dam_break("two_layer", times=(0.0, 10.0), terminal_velocity=10.0)
+    sep = {r: {s["time_s"]: s["separation_m"] for s in r.summary["snapshots"]}[10.0]
+           for r in (two_layer, fast)}  # fmt: skip
+    assert sep[fast] > sep[two_layer]
+
+
+def test_small_terminal_velocity_locks_phases():
+    r = seed_dam_break("two_layer", times=(0.0, 3.0), terminal_velocity=1e-3)
+    f = r.components["flow"]
+    s, w = f.solid_particles, f.water_particles
+    assert np.abs(s.vx).max() > 1.0  # it flows
+    # locked phases: one velocity field, no separation, no desaturation
+    assert np.abs(np.sort(s.vx) - np.sort(w.vx)).max() <= 1e-3 * np.abs(s.vx).max()
+    assert r.summary["min_porosity"] > N_MIN
+    assert np.allclose(f.solid_state["alpha"], 1.0)
