@@ -140,8 +140,16 @@ def seed_dam_break_model(
     return grid, flow, processes
 
 
-PROFILE_VARIABLES = ("solid_height", "water_height", "height", "porosity",
-                     "saturated_fraction", "air_height", "solid_velocity", "water_velocity")  # fmt: skip
+PROFILE_VARIABLES = (
+    "solid_height",
+    "water_height",
+    "height",
+    "porosity",
+    "saturated_fraction",
+    "air_height",
+    "solid_velocity",
+    "water_velocity",
+)
 
 
 def sph_profile(flow, x, two_layer, n_min, s_r=0.0) -> dict:
@@ -365,9 +373,12 @@ def main(argv=None) -> int:
             m, composition=args.composition, particle_spacing=args.spacing, progress=None
         )
         for s in results[m].summary["snapshots"]:
-            print(f"{m:9s} t={s['time_s']:5.1f} s  solid front {s['front_solid_m']:7.2f} m  "
-                  f"water front {s['front_water_m']:7.2f} m  separation {s['separation_m']:6.2f} m  "
-                  f"n(water front) {s['porosity_at_water_front']:.3f}")  # fmt: skip
+            print(
+                f"{m:9s} t={s['time_s']:5.1f} s  solid front {s['front_solid_m']:7.2f} m  "
+                f"water front {s['front_water_m']:7.2f} m  "
+                f"separation {s['separation_m']:6.2f} m  "
+                f"n(water front) {s['porosity_at_water_front']:.3f}"
+            )
         print(f"{m:9s} min n {results[m].summary['min_porosity']:.4f}")
     plot_figure5(results, out / "figure5_dam_break.png")
     prof = xr.concat([profiles(results[m].snapshots) for m in results], dim="model")
