@@ -7,6 +7,8 @@ particle sets and grid transfer underneath, the components (listed in
 """
 
 from .bed_surface import BedSample, BedSurface
+from .dewatering import Dewatering
+from .drainage_screen import DrainageScreen
 from .flow import SPHTwoPhaseFlow
 from .grid_transfer import (
     particle_depth_at_nodes,
@@ -14,6 +16,7 @@ from .grid_transfer import (
     volume_weighted_mean_at_nodes,
 )
 from .particles import ParticleSet, seed_particles
+from .pore_consolidation import PoreConsolidation
 from .terrain_io import (
     GeoReference,
     TerrainFormatError,
@@ -28,14 +31,17 @@ from .terrain_io import (
 __version__ = "0.1.0"
 
 #: Landlab components shipped by this package (checked by tests/test_contract.py).
-COMPONENTS: list[type] = [SPHTwoPhaseFlow]
+COMPONENTS: list[type] = [SPHTwoPhaseFlow, Dewatering, PoreConsolidation, DrainageScreen]
 
 __all__ = [
     "COMPONENTS",
     "BedSample",
     "BedSurface",
+    "Dewatering",
+    "DrainageScreen",
     "GeoReference",
     "ParticleSet",
+    "PoreConsolidation",
     "SPHTwoPhaseFlow",
     "TerrainFormatError",
     "node_fields_to_dataset",

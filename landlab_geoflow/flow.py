@@ -368,6 +368,7 @@ class SPHTwoPhaseFlow(Component):
         self._n_steps = 0
         self._particle_steps = 0
         self._cache = None
+        self._stale = False  # forces to re-evaluate (pore pressure or velocity were set)
         self._timings = dict(neighbours=0.0, summation=0.0, forces=0.0, interaction=0.0)
         self.initialize_output_fields()
         self.grid.at_node["debris_flow__arrival_time"].fill(np.nan)
@@ -564,7 +565,7 @@ class SPHTwoPhaseFlow(Component):
             raise ValueError("pore pressures must be finite")
         self._dp_b = b.copy()
         self._dp_mean = m.copy()
-        self._refresh_cache()
+        self._stale = True
 
     def set_particle_velocity(self, phase: str, vx, vy):
         """Set the velocity (m/s) of every particle of ``phase`` ("solid" or "water").
@@ -580,7 +581,40 @@ class SPHTwoPhaseFlow(Component):
             raise ValueError("velocities must be finite")
         p.vx = np.ascontiguousarray(vx, dtype=np.float64).copy()
         p.vy = np.ascontiguousarray(vy, dtype=np.float64).copy()
-        self._refresh_cache()
+        self._stale = True
+
+    def remove_water(self, volume):
+        """Take ``volume`` (m3, one value per current water particle) out of the water.
+
+        For sinks such as drainage screens. Each value must lie in [0, particle
+        volume]; a particle left with less than 1e-12 of its volume is removed
+        whole (the remainder is counted as removed). The flow's ``water_volume``
+        drops by exactly the returned total; heights are recomputed.
+
+        Returns
+        -------
+        removed : ndarray
+            Volume removed from each particle (m3), in the order given.
+        """
+        w = self._w
+        dv = np.ascontiguousarray(volume, dtype=np.float64)
+        if dv.shape != (w.size,):
+            raise ValueError(f"volume needs one value per water particle ({w.size})")
+        if not np.all(np.isfinite(dv)) or np.any(dv < 0.0) or np.any(dv > w.volume):
+            raise ValueError("volume must be finite and in [0, particle volume]")
+        if w.size == 0 or not np.any(dv > 0.0):
+            return np.zeros(w.size)
+        left = w.volume - dv
+        gone = left <= 1e-12 * w.volume
+        removed = np.where(gone, w.volume, dv)
+        w.volume = np.where(gone, 0.0, left)
+        if gone.any():
+            keep = ~gone
+            self._w = w.select(keep)
+            self._wid = self._wid[keep]
+        self._update_cache()
+        self._push_to_grid()
+        return removed
 
     @property
     def basal_excess_pore_pressure(self):
@@ -623,6 +657,8 @@ class SPHTwoPhaseFlow(Component):
         if self._grid.bc_set_code != self._bc_code:  # node status changed: new walls
             self._setup_domain()
             self._update_cache()
+        if self._stale:
+            self._refresh_cache()
         remaining = dt
         while remaining > 1e-14 * max(dt, 1.0):
             sub = min(self.calc_time_step(), remaining)
@@ -967,6 +1003,7 @@ class SPHTwoPhaseFlow(Component):
         return True
 
     def _update_cache(self):
+        self._stale = False
         s, w = self._s, self._w
         self._cache = self._evaluate(
             s.x,
@@ -986,6 +1023,7 @@ class SPHTwoPhaseFlow(Component):
 
     def _refresh_cache(self):
         """Re-evaluate forces and closure at fixed positions, heights and lengths."""
+        self._stale = False
         c = self._cache
         if c is None or (c["s"] is None and c["w"] is None):
             self._update_cache()

@@ -1,0 +1,295 @@
+"""The Trondheim (NTNU) screen flume of the paper's section 3.2 (Figures 6-9; model-spec V9).
+
+25 L of saturated debris (solid concentration 0.60: V_s = 15 L, V_w = 10 L,
+n0 = 0.40; rho_s 2750, rho_w 1000, mixture 2050) is released at the top of a
+6 m x 0.3 m channel at 17 degrees that ends in a 4 m x 2.2 m deposition area at
+2 degrees; a permeable bottom screen in the lower channel drains the flow.
+
+The paper does not give the screen's position and length, V_T, E_m, friction
+or n_min. Choices (each a parameter of :func:`trondheim_flume_model`):
+
+- screen: 1.0 m long, from 4.4 m to 5.4 m along the bed (the lower channel,
+  upstream of the deposition area, as drawn in the paper's Figure 6; 5.0 m,
+  the second gauge, lies over it); open-area ratio 1, conductance
+  0.1 m/s (a coarse grate: the soil, not the screen, limits the outflow);
+- release: the 25 L fill the first 0.6 m of the channel (uniform, 0.139 m
+  vertical thickness) behind a gate that opens at t = 0;
+- basal friction 30 deg: a gravel-sand mix (Yifru 2020 reports friction
+  angles of 30-38 deg for the flume material); Manning 0.02 for the water;
+- soil permeability through the terminal velocity of the drag law:
+  ``permeability="low"``: V_T = 2e-3 m/s (k ~ 1e-4 m/s, a silty-sandy
+  debris; phases nearly locked, slow dewatering, the paper's base case) and
+  ``"high"``: V_T = 5e-2 m/s (k ~ 3e-3 m/s, clean sand-gravel: the water
+  leaves the skeleton in the channel and the mass stops on the screen);
+- E_m = 1e6 Pa (a loose granular deposit; c_v from k and E_m), initial pore
+  pressure ratio r_u0 = 0.5 (a partly liquefied saturated release), n_min =
+  0.35 (the skeleton compacts by 5 % of the volume before desaturating), S_r 0;
+- grid: the synthetic flume DEM at 2.5 cm cells, particles at 2.5 cm.
+
+Gauges: flow height at 2.6, 5.0 and 5.6 m along the bed on the channel axis
+(the paper's fh-1, fh-2, fh-4).
+
+Examples
+--------
+>>> r = trondheim_flume(end_time=0.2, cell_size=0.05)
+>>> r.gauges.gauge.values.tolist()
+['fh-1', 'fh-2', 'fh-4']
+>>> abs(r.summary["water_volume_balance"]) < 1e-12
+True
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+from landlab import NodeStatus
+
+from ..dewatering import Dewatering
+from ..drainage_screen import DrainageScreen
+from ..driver import run_coupled
+from ..flow import SPHTwoPhaseFlow
+from ..pore_consolidation import PoreConsolidation
+from ..synthetic_dem import trondheim_flume as flume_dem
+from .result import CaseResult
+
+__all__ = ["GAUGES", "trondheim_flume", "trondheim_flume_model", "main"]
+
+#: Flow-height gauges: name -> distance along the bed from the channel top (m)
+GAUGES = {"fh-1": 2.6, "fh-2": 5.0, "fh-4": 5.6}
+TERMINAL_VELOCITY = {"low": 2e-3, "high": 5e-2}
+ARRIVAL_HEIGHT = 0.005  # m: a gauge sees the front when the flow height first exceeds this
+SNAPSHOT_FIELDS = (
+    "debris_flow__depth",
+    "debris_flow__solid_depth",
+    "debris_flow__water_depth",
+    "debris_flow__air_depth",
+    "debris_flow__porosity",
+    "debris_flow__speed",
+    "debris_flow__basal_pore_pressure",
+    "drainage_screen__drained_water_depth",
+)
+
+
+def trondheim_flume_model(
+    permeability: str = "low",
+    *,
+    screen: bool = True,
+    cell_size: float = 0.025,
+    screen_start: float = 4.4,
+    screen_length: float = 1.0,
+    release_length: float = 0.6,
+    solid_volume: float = 0.015,
+    water_volume: float = 0.010,
+    solid_density: float = 2750.0,
+    water_density: float = 1000.0,
+    basal_friction_angle: float = 30.0,
+    manning_n: float = 0.02,
+    terminal_velocity: float | None = None,
+    oedometric_modulus: float = 1e6,
+    initial_pore_pressure_ratio: float = 0.5,
+    min_porosity: float = 0.35,
+    screen_permeability: float = 0.1,
+):
+    """Build the flume: returns ``(grid, flow, processes, screen_component)``."""
+    if permeability not in TERMINAL_VELOCITY:
+        raise ValueError(f"permeability must be 'low' or 'high', got {permeability!r}")
+    vt = TERMINAL_VELOCITY[permeability] if terminal_velocity is None else terminal_velocity
+    for name, v in (("solid_volume", solid_volume), ("water_volume", water_volume),
+                    ("release_length", release_length)):  # fmt: skip
+        if not (v > 0.0 and math.isfinite(v)):
+            raise ValueError(f"{name} must be positive, got {v}")
+    dem = flume_dem(cell_size=cell_size, screen_start=screen_start, screen_length=screen_length)
+    grid = dem.grid
+    s = grid.at_node["flume__bed_distance"]
+    open_ = grid.status_at_node != NodeStatus.CLOSED
+    if not screen:
+        grid.at_node["drainage_screen__mask"][:] = 0
+    rel = open_ & (s >= 0.0) & (s <= release_length) & (grid.x_of_node >= 0.0)
+    area = rel.sum() * grid.dx * grid.dy
+    if area <= 0.0:
+        raise ValueError("release_length: the release covers no open node")
+    grid.add_zeros("debris_flow__release_solid_thickness", at="node")[rel] = solid_volume / area
+    grid.add_zeros("debris_flow__release_water_thickness", at="node")[rel] = water_volume / area
+    flow = SPHTwoPhaseFlow(
+        grid,
+        solid_density=solid_density,
+        water_density=water_density,
+        basal_friction_angle=basal_friction_angle,
+        manning_n=manning_n,
+        terminal_velocity=vt,
+        particle_spacing=cell_size,
+        arrival_depth=ARRIVAL_HEIGHT,
+        max_time_step=0.05,
+    )
+    dew = Dewatering(grid, flow=flow, min_porosity=min_porosity)
+    pore = PoreConsolidation(grid, flow=flow, oedometric_modulus=oedometric_modulus,
+                             initial_pore_pressure_ratio=initial_pore_pressure_ratio)  # fmt: skip
+    processes = [dew, pore]
+    scr = None
+    if screen:
+        scr = DrainageScreen(grid, flow=flow, pore=pore, screen_permeability=screen_permeability)
+        processes.append(scr)
+    return grid, flow, processes, scr
+
+
+def _gauge_points(grid):
+    """x, y of each gauge on the channel axis (from the bed-distance field)."""
+    nr, nc = grid.shape
+    row = nr // 2
+    s = np.asarray(grid.at_node["flume__bed_distance"]).reshape(nr, nc)[row]
+    x = np.asarray(grid.x_of_node).reshape(nr, nc)[row]
+    ok = s > -1.0
+    xs = np.interp(list(GAUGES.values()), s[ok], x[ok])
+    return xs, np.full(xs.size, float(grid.y_of_node.reshape(nr, nc)[row, 0]))
+
+
+def trondheim_flume(
+    permeability: str = "low",
+    *,
+    screen: bool = True,
+    end_time: float = 10.0,
+    output_times=None,
+    gauge_interval: float = 0.02,
+    progress: bool | None = False,
+    **kwargs,
+) -> CaseResult:
+    """Run the flume to ``end_time`` (default 10 s) and return a :class:`CaseResult`.
+
+    ``.grid`` holds the state at the end (with ``drainage_screen__mask``);
+    ``.gauges`` the flow height (solid + water + air, vertical, m) at the gauges
+    every ``gauge_interval`` seconds; ``.snapshots`` node fields at
+    ``output_times`` (default 0, 1, 1.5, 6 and ``end_time``, Figure 6's times);
+    ``.summary``: deposit over the screen (maximum and mean total depth over the
+    screen, m), maximum deposit in the deposition area (beyond 6 m along the
+    bed), trapped solid fraction (on or above the screen's lower end), front
+    arrival times at the gauges, runout, volume balances and drained volume.
+    """
+    grid, flow, processes, scr = trondheim_flume_model(permeability, screen=screen, **kwargs)
+    if output_times is None:
+        output_times = [t for t in (0.0, 1.0, 1.5, 6.0) if t < end_time] + [end_time]
+    gx, gy = _gauge_points(grid)
+    times, heights = [], []
+    next_t = [0.0]
+
+    def height_at_gauges():
+        hs = flow.sample(gx, gy, "solid")[0]
+        hw = flow.sample(gx, gy, "water")[0]
+        st = flow.solid_state
+        del st
+        from ..kernels.closure import closure
+
+        _, _, h, _ = closure(hs, hw, True, dew_min, 0.0)
+        return h
+
+    dew_min = processes[0].min_porosity
+
+    def on_step(t):
+        if t + 1e-12 >= next_t[0]:
+            times.append(t)
+            heights.append(height_at_gauges())
+            next_t[0] += gauge_interval
+
+    on_step(0.0)
+    vs0, vw0 = flow.solid_volume, flow.water_volume
+    rec = run_coupled(flow, processes, end_time=end_time, output_times=output_times,
+                      snapshot_fields=SNAPSHOT_FIELDS, progress=progress,
+                      on_step=on_step)  # fmt: skip
+    gauges = xr.Dataset(
+        {"flow_height": (("time", "gauge"), np.array(heights), {"units": "m"})},
+        coords={
+            "time": ("time", np.array(times), {"units": "s"}),
+            "gauge": ("gauge", list(GAUGES)),
+            "bed_distance": ("gauge", list(GAUGES.values()), {"units": "m"}),
+        },
+    )
+    at = grid.at_node
+    s = at["flume__bed_distance"]
+    mask = at["drainage_screen__mask"] == 1 if screen else np.zeros(grid.number_of_nodes, bool)
+    start = kwargs.get("screen_start", 4.4)
+    end = start + kwargs.get("screen_length", 1.0)
+    over = (s >= start) & (s <= end) & (grid.status_at_node != NodeStatus.CLOSED)
+    depth = at["debris_flow__depth"]
+    depo = (s > 6.0) & (grid.status_at_node != NodeStatus.CLOSED)
+    sp = flow.solid_particles
+
+    s_at = _bed_distance_at(grid, sp.x, sp.y)
+    trapped = float(sp.volume[s_at <= end].sum()) / vs0 if sp.size else 0.0
+    h_series = gauges.flow_height.values
+    arrival = {}
+    for j, name in enumerate(GAUGES):
+        hit = np.nonzero(h_series[:, j] > ARRIVAL_HEIGHT)[0]
+        arrival[name] = float(gauges.time.values[hit[0]]) if hit.size else math.nan
+    drained = scr.drained_water_volume if scr is not None else 0.0
+    reach = s[(depth > 0.002) & (grid.status_at_node != NodeStatus.CLOSED)]
+    summary = dict(
+        permeability=permeability,
+        screen=bool(screen),
+        screen_deposit_max_m=float(depth[over].max()) if over.any() else 0.0,
+        screen_deposit_mean_m=float(depth[over].mean()) if over.any() else 0.0,
+        deposition_area_max_m=float(depth[depo].max()) if depo.any() else 0.0,
+        deposition_area_solid_volume_m3=float(
+            at["debris_flow__solid_depth"][depo].sum() * grid.dx * grid.dy
+        ),  # fmt: skip
+        trapped_solid_fraction=trapped,
+        arrival_time_s=arrival,
+        runout_m=float(reach.max()) if reach.size else 0.0,
+        drained_water_volume_m3=drained,
+        solid_volume_balance=flow.solid_volume + flow.outflow_solid_volume - vs0,
+        water_volume_balance=flow.water_volume + flow.outflow_water_volume + drained - vw0,
+        max_basal_pore_pressure_over_screen_pa=float(
+            np.abs(at["debris_flow__basal_pore_pressure"][mask & _interior(grid, mask)]).max()
+        )
+        if (mask & _interior(grid, mask)).any()
+        else 0.0,  # fmt: skip
+        wall_time_s=rec.wall_time,
+        particle_steps_per_second=rec.particle_steps_per_second,
+    )
+    comps = dict(flow=flow)
+    for c in processes:
+        comps[type(c).__name__] = c
+    return CaseResult(grid=grid, snapshots=rec.snapshots, gauges=gauges, summary=summary,
+                      components=comps)  # fmt: skip
+
+
+def _interior(grid, mask):
+    """Nodes of ``mask`` whose 8 neighbours are all in ``mask`` (away from its edges)."""
+    nr, nc = grid.shape
+    m = np.asarray(mask).reshape(nr, nc)
+    inner = m.copy()
+    for dr in (-1, 0, 1):
+        for dc in (-1, 0, 1):
+            inner &= np.roll(np.roll(m, dr, 0), dc, 1)
+    return inner.ravel()
+
+
+def _bed_distance_at(grid, x, y):
+    nr, nc = grid.shape
+    c = np.clip(np.rint((np.asarray(x) - grid.x_of_node[0]) / grid.dx), 0, nc - 1).astype(int)
+    r = np.clip(np.rint((np.asarray(y) - grid.y_of_node[0]) / grid.dy), 0, nr - 1).astype(int)
+    return np.asarray(grid.at_node["flume__bed_distance"]).reshape(nr, nc)[r, c]
+
+
+def main(argv=None) -> int:  # pragma: no cover - exercised by the tutorial and docs
+    """``python -m landlab_geoflow.cases.trondheim --out DIR``: gauges CSV/PNG, deposit PNG."""
+    ap = argparse.ArgumentParser(description=main.__doc__)
+    ap.add_argument("--out", default="runs/trondheim_flume")
+    ap.add_argument("--permeability", default="low", choices=sorted(TERMINAL_VELOCITY))
+    args = ap.parse_args(argv)
+    from .trondheim_figures import write_figures
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    r = trondheim_flume(args.permeability, progress=None)
+    for k, v in r.summary.items():
+        print(f"{k}: {v}")
+    for p in write_figures(r, out):
+        print(f"wrote {p}")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

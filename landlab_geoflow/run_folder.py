@@ -1,0 +1,302 @@
+"""The run folder: GeoTIFFs, netCDF snapshots, a PNG map and ``run.json``.
+
+:func:`write_run_folder` writes everything into a fresh temporary folder
+beside the target (``.NAME.partial-XXXX`` in the same parent) and renames it
+into place only when every file is complete, so an error or Ctrl-C never
+leaves a half-written run folder. Contents (see ``docs/cli.md``):
+
+=================================== =================================================
+``maximum_depth.tif``               running maximum of the flow depth (m)
+``maximum_speed.tif``               running maximum of the speed (m/s)
+``maximum_impact_pressure.tif``     running maximum of rho v^2 (Pa)
+``maximum_pore_pressure_ratio.tif`` running maximum of r_u (only with consolidation)
+``arrival_time.tif``                first time depth > arrival depth (s; nodata: never)
+``deposit_solid_thickness.tif``     final vertical solid partial depth (m)
+``deposit_water_thickness.tif``     final vertical water partial depth (m)
+``snapshots.nc``                    node fields at the output times (x, y, time, CRS)
+``map.png``                         hillshade, maximum depth, final deposit outline
+``run.json``                        resolved config, versions, input sha256, timings,
+                                    results (``runout_m`` ...)
+=================================== =================================================
+
+GeoTIFFs are float32 with nodata -9999 on the DEM's grid and CRS.
+
+Examples
+--------
+>>> sorted(GEOTIFFS)[:2]
+['arrival_time.tif', 'deposit_solid_thickness.tif']
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import os
+import platform
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from landlab import NodeStatus
+
+__all__ = ["GEOTIFFS", "RUN_JSON_FORMAT", "write_run_folder", "summary_text"]
+
+#: GeoTIFF file -> node field written into it.
+GEOTIFFS = {
+    "maximum_depth.tif": "debris_flow__maximum_depth",
+    "maximum_speed.tif": "debris_flow__maximum_speed",
+    "maximum_impact_pressure.tif": "debris_flow__maximum_impact_pressure",
+    "maximum_pore_pressure_ratio.tif": "debris_flow__maximum_pore_pressure_ratio",
+    "arrival_time.tif": "debris_flow__arrival_time",
+    "deposit_solid_thickness.tif": "debris_flow__solid_depth",
+    "deposit_water_thickness.tif": "debris_flow__water_depth",
+}
+NODATA = -9999.0
+RUN_JSON_FORMAT = 1
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.generic):
+        obj = obj.item()
+    if isinstance(obj, float) and not np.isfinite(obj):
+        return None
+    if isinstance(obj, Path):
+        return str(obj)
+    return obj
+
+
+def _versions():
+    import landlab
+    import numba
+
+    from . import __version__
+
+    return {
+        "landlab_geoflow": __version__,
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "numba": numba.__version__,
+        "landlab": landlab.__version__,
+    }
+
+
+def write_map(grid, georef, path, threshold=0.1, title=""):
+    """PNG map: hillshade, maximum depth above ``threshold``, final deposit outline."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    from .synthetic_dem import hillshade
+    from .terrain_io import atomic_path
+
+    nrows, ncols = grid.shape
+    z = np.array(grid.at_node["topographic__elevation"], dtype=float)
+    closed = grid.status_at_node == NodeStatus.CLOSED
+    if georef is not None and georef.nodata_mask is not None:
+        closed = closed | georef.nodata_mask
+    z[closed] = np.nan
+    z2 = z.reshape(nrows, ncols)
+    dx = grid.dx
+    x0, y0 = grid.x_of_node[0] - dx / 2, grid.y_of_node[0] - dx / 2
+    ext = (x0, x0 + ncols * dx, y0, y0 + nrows * dx)
+    hmax = np.array(grid.at_node["debris_flow__maximum_depth"], float).reshape(nrows, ncols)
+    dep = np.array(grid.at_node["debris_flow__depth"], float).reshape(nrows, ncols)
+    aspect = nrows / ncols
+    fig, ax = plt.subplots(figsize=(8, max(3.0, min(10.0, 8 * aspect + 1))), dpi=110)
+    shade = np.ma.masked_invalid(np.where(np.isfinite(z2), hillshade(z2, dx), np.nan))
+    ax.imshow(shade, origin="lower", extent=ext, cmap="gray", vmin=0, vmax=1)
+    m = np.ma.masked_less_equal(hmax, threshold)
+    if m.count():
+        im = ax.imshow(m, origin="lower", extent=ext, cmap="YlOrRd", alpha=0.8)
+        fig.colorbar(im, ax=ax, shrink=0.8, label="maximum depth (m)")
+        xs = grid.x_of_node[:ncols]
+        ys = grid.y_of_node[::ncols]
+        if (dep > threshold).any() and (dep <= threshold).any():
+            ax.contour(xs, ys, (dep > threshold).astype(float), levels=[0.5], colors="blue",
+                       linewidths=1.0)  # fmt: skip
+        for name, colour in (("debris_flow__release_solid_thickness", "black"),):
+            if name in grid.at_node:
+                rel = (np.asarray(grid.at_node[name]) > 0).reshape(nrows, ncols)
+                if rel.any() and not rel.all():
+                    ax.contour(xs, ys, rel.astype(float), levels=[0.5], colors=colour,
+                               linewidths=0.8, linestyles="dashed")  # fmt: skip
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title + "\nmaximum depth; blue: final deposit; dashed: release", fontsize=9)
+    ax.ticklabel_format(useOffset=False, style="plain")
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png")
+    plt.close(fig)
+
+
+def write_run_folder(out_dir, result, cfg, georef, *, command=None, overwrite=False):
+    """Write the run folder of ``result`` atomically; return its path.
+
+    Parameters
+    ----------
+    out_dir : str or path-like
+        Target folder; must not exist (or be empty) unless ``overwrite``.
+    result : CaseResult
+        From :func:`landlab_geoflow.model_setup.run_config`.
+    cfg : RunConfig
+        The resolved config (copied into ``run.json``).
+    georef : GeoReference
+        The DEM's georeference (CRS and transform of every output).
+    command : list of str, optional
+        The command line, recorded in ``run.json``.
+    overwrite : bool
+        Replace an existing non-empty ``out_dir``.
+    """
+    from .terrain_io import atomic_path, write_geotiff, write_netcdf
+
+    t0 = time.perf_counter()
+    out_dir = Path(out_dir).resolve()
+    check_out_dir(out_dir, overwrite)
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.partial-", dir=out_dir.parent))
+    try:
+        grid = result.grid
+        written = []
+        out = cfg["output"]
+        if out["geotiffs"]:
+            for fname, field in GEOTIFFS.items():
+                if field not in grid.at_node:
+                    continue
+                v = np.array(grid.at_node[field], dtype=np.float64)
+                v[~np.isfinite(v)] = NODATA
+                write_geotiff(grid, v, tmp / fname, georef, dtype="float32", nodata=NODATA)
+                written.append(fname)
+        if out["netcdf"]:
+            ds = result.snapshots.copy()
+            if "spatial_ref" in ds and "time" in ds["spatial_ref"].dims:
+                # the concatenation of snapshots gives the CRS variable a time axis
+                ds["spatial_ref"] = ds["spatial_ref"].isel(time=0, drop=True)
+            ds.attrs.update(
+                title=f"landlab_geoflow run {cfg.name}",
+                source=f"landlab_geoflow {_versions()['landlab_geoflow']}",
+                stop_reason=result.summary.get("stop_reason", ""),
+            )
+            write_netcdf(ds, tmp / "snapshots.nc")
+            written.append("snapshots.nc")
+        if out["map"]:
+            write_map(grid, georef, tmp / "map.png", cfg.get("runout.depth_threshold"), cfg.name)
+            written.append("map.png")
+        write_s = time.perf_counter() - t0
+        s = result.summary
+        doc = {
+            "format": RUN_JSON_FORMAT,
+            "name": cfg.name,
+            "created_utc": _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
+            "command": list(command) if command is not None else list(sys.argv),
+            "version": _versions()["landlab_geoflow"],
+            "versions": _versions(),
+            "crs": None if georef.crs is None else georef.crs.to_wkt(),
+            "crs_epsg": None if georef.crs is None else georef.crs.to_epsg(),
+            "config": cfg.to_dict(),
+            "inputs": result.components["inputs"].files if "inputs" in result.components else {},
+            "timings": {
+                "setup_s": s.get("setup_time_s"),
+                "run_s": s.get("wall_time_s"),
+                "write_s": write_s,
+                "steps": s.get("steps"),
+                "particle_steps": s.get("particle_steps"),
+                "particle_steps_per_second": s.get("particle_steps_per_second"),
+                "components_s": s.get("component_timings_s", {}),
+            },
+            "results": s,
+            "outputs": written + ["run.json"],
+        }
+        with atomic_path(tmp / "run.json") as p:
+            p.write_text(json.dumps(_jsonable(doc), indent=2, sort_keys=False) + "\n")
+        _install(tmp, out_dir, overwrite)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out_dir
+
+
+def check_out_dir(out_dir, overwrite=False):
+    """Raise ``FileExistsError`` if ``out_dir`` holds files and ``overwrite`` is off."""
+    out_dir = Path(out_dir)
+    if out_dir.exists():
+        if not out_dir.is_dir():
+            raise FileExistsError(f"{out_dir}: exists and is not a folder")
+        if any(out_dir.iterdir()) and not overwrite:
+            raise FileExistsError(f"{out_dir}: run folder exists; use --overwrite to replace it")
+
+
+def _install(tmp: Path, out_dir: Path, overwrite: bool):
+    old = None
+    if out_dir.exists():
+        if any(out_dir.iterdir()):
+            if not overwrite:
+                raise FileExistsError(f"{out_dir}: appeared during the run; not replaced")
+            old = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.old-", dir=out_dir.parent))
+            os.replace(out_dir, old / "run")
+        else:
+            out_dir.rmdir()
+    os.chmod(tmp, 0o755)
+    os.replace(tmp, out_dir)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def summary_text(summary: dict, out_dir=None) -> str:
+    """The one-screen end-of-run summary.
+
+    Examples
+    --------
+    >>> print(summary_text({"name": "x", "runout_m": 12.5}).splitlines()[0])
+    geoflow run x
+    """
+    g = summary.get
+
+    def num(v, fmt):
+        return "-" if v is None else format(v, fmt)
+
+    lines = [f"geoflow run {g('name', '')}"]
+    if "stop_reason" in summary:
+        lines += [
+            f"  stopped      {g('stop_reason')} at t = {num(g('end_time_s'), '.1f')} s "
+            f"after {g('steps')} steps",
+            f"  particles    {g('solid_particles')} solid, {g('water_particles')} water",
+            "  volumes m3   solid / water",
+            f"    released   {num(g('released_solid_volume_m3'), '12.1f')} / "
+            f"{num(g('released_water_volume_m3'), '.1f')}",
+            f"    in domain  {num(g('final_solid_volume_m3'), '12.1f')} / "
+            f"{num(g('final_water_volume_m3'), '.1f')}",
+            f"    outflow    {num(g('outflow_solid_volume_m3'), '12.1f')} / "
+            f"{num(g('outflow_water_volume_m3'), '.1f')}",
+        ]
+        if g("drained_water_volume_m3"):
+            lines.append(f"    drained    {'':>12} / {g('drained_water_volume_m3'):.1f} (screen)")
+        lines += [
+            f"    balance    {num(g('volume_balance_error'), '.2e')} (relative)",
+        ]
+    lines += [
+        f"  runout       {num(g('runout_m'), '.1f')} m ({g('runout_method', '-')}, "
+        f"depth > {num(g('runout_depth_threshold_m'), 'g')} m)",
+    ]
+    if "max_depth_m" in summary:
+        ru = g("max_pore_pressure_ratio")
+        lines += [
+            f"  maxima       depth {g('max_depth_m'):.2f} m, speed {g('max_speed_m_s'):.2f} m/s,"
+            f" impact {g('max_impact_pressure_pa') / 1e3:.1f} kPa"
+            + ("" if ru is None else f", r_u {ru:.2f}"),
+            f"  areas        inundated {g('inundated_area_m2') / 1e4:.2f} ha, deposit "
+            f"{g('deposit_area_m2') / 1e4:.2f} ha",
+            f"  wall time    {g('wall_time_s'):.1f} s run + {g('setup_time_s'):.1f} s setup, "
+            f"{g('particle_steps_per_second'):.3g} particle-steps/s",
+        ]
+    if out_dir is not None:
+        lines.append(f"  run folder   {out_dir}")
+    return "\n".join(lines)
