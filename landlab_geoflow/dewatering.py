@@ -171,11 +171,12 @@ class Dewatering(Component):
         return dt
 
     def _push(self):
-        at = self._grid.at_node
-        hs = np.ascontiguousarray(at["debris_flow__solid_depth"], dtype=np.float64)
-        hw = np.ascontiguousarray(at["debris_flow__water_depth"], dtype=np.float64)
-        _, alpha, _, ha = closure(hs, hw, True, self._n_min, self._s_r)
+        f = self._flow
+        hs = np.ascontiguousarray(f.window_view("debris_flow__solid_depth"), dtype=np.float64)
+        hw = np.ascontiguousarray(f.window_view("debris_flow__water_depth"), dtype=np.float64)
+        _, alpha, _, ha = closure(hs.ravel(), hw.ravel(), True, self._n_min, self._s_r)
+        alpha, ha = alpha.reshape(hs.shape), ha.reshape(hs.shape)
         wet = (hs > 0.0) | (hw > 0.0)
-        at["debris_flow__saturated_fraction"][:] = np.where(wet, alpha, 0.0)
-        at["debris_flow__air_depth"][:] = np.where(wet, ha, 0.0)
-        at["debris_flow__free_water_depth"][:] = np.where(hs <= 0.0, hw, 0.0)
+        f.window_view("debris_flow__saturated_fraction")[:] = np.where(wet, alpha, 0.0)
+        f.window_view("debris_flow__air_depth")[:] = np.where(wet, ha, 0.0)
+        f.window_view("debris_flow__free_water_depth")[:] = np.where(hs <= 0.0, hw, 0.0)

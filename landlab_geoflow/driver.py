@@ -117,6 +117,7 @@ class _Progress:
                 bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} s sim [{elapsed}<{remaining}] "
                 "{postfix}",
                 file=sys.stderr,
+                smoothing=0.05,
             )
         self._done = 0.0
 
@@ -226,7 +227,11 @@ def run_coupled(
     wall = _time.perf_counter() - wall0
     if reason == "deposition" and (not snaps or float(snaps[-1].time[0]) < t):
         snapshot(t)
-    ds = xr.concat(snaps, dim="time") if snaps else xr.Dataset()
+    ds = (
+        xr.concat(snaps, dim="time", data_vars="minimal", coords="minimal", compat="override")
+        if snaps
+        else xr.Dataset()
+    )
     return RunRecord(
         snapshots=ds,
         end_time=t,

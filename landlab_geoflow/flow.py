@@ -18,7 +18,7 @@ from landlab import Component, NodeStatus, RasterModelGrid
 from scipy.ndimage import distance_transform_edt
 
 from .bed_surface import BedSurface
-from .grid_transfer import particle_totals_at_nodes
+from .grid_transfer import TransferError
 from .kernels.basal import coulomb_deceleration, manning_implicit, voellmy_acceleration
 from .kernels.boundaries import OUTSIDE, enforce_walls, wall_kernel_fraction, wrap
 from .kernels.closure import closure, densities
@@ -26,6 +26,7 @@ from .kernels.forces import momentum_sum, pressure_coefficients, terrain_acceler
 from .kernels.interaction import drag_coefficient, interaction_update
 from .kernels.neighbours import build_pairs, transpose_pairs
 from .kernels.sph_sums import cross_height, height_newton, point_interpolate, shepard
+from .kernels.transfer import scatter_to_nodes
 from .particles import RELEASE_SOLID, RELEASE_WATER, ParticleSet, seed_particles
 
 __all__ = ["SPHTwoPhaseFlow"]
@@ -1340,64 +1341,139 @@ class SPHTwoPhaseFlow(Component):
                 self._wid = self._wid[keep]
 
     # ---------------------------------------------------------------- output
-    def _node_totals(self, p, q):
+    _WINDOW_MARGIN = 3  # nodes around the particles' bounding box in the active window
+
+    def _bbox(self):
+        """Node-index box (r0, r1, c0, c1) around all particles, with a margin."""
+        g = self._grid
+        nr, nc = g.shape
+        xs = [p.x for p in (self._s, self._w) if p.size]
+        if not xs:
+            return None
+        ys = [p.y for p in (self._s, self._w) if p.size]
+        xmin = min(float(a.min()) for a in xs)
+        xmax = max(float(a.max()) for a in xs)
+        ymin = min(float(a.min()) for a in ys)
+        ymax = max(float(a.max()) for a in ys)
+        m = self._WINDOW_MARGIN
+        c0 = max(int(math.floor((xmin - self._x0) / g.dx)) - m, 0)
+        c1 = min(int(math.floor((xmax - self._x0) / g.dx)) + m + 2, nc)
+        r0 = max(int(math.floor((ymin - self._y0) / g.dy)) - m, 0)
+        r1 = min(int(math.floor((ymax - self._y0) / g.dy)) + m + 2, nr)
+        if self._perx:
+            c0, c1 = 0, nc
+        if self._pery:
+            r0, r1 = 0, nr
+        return r0, r1, c0, c1
+
+    @property
+    def active_window(self):
+        """``(row_slice, col_slice)`` of the node block that the last update of the node
+        fields covered: every node outside it holds no flow (instantaneous fields 0)."""
+        r0, r1, c0, c1 = self._win
+        return slice(r0, r1), slice(c0, c1)
+
+    def window_totals(self, phase: str, q):
+        """Node totals (2-D, over :attr:`active_window`) of a per-particle quantity ``q``.
+
+        Bilinear (cloud-in-cell) weights as in :func:`particle_totals_at_nodes`,
+        restricted to the active window (which holds every particle).
+        """
+        p = self._s if phase == "solid" else self._w
+        rs, cs = self.active_window
+        out = np.zeros((rs.stop - rs.start, cs.stop - cs.start))
+        if p.size == 0 or out.size == 0:
+            return out
+        g = self._grid
+        nr, nc = g.shape
         # particles in the outer half cells (inside the domain, beyond the node span)
         # and across a periodic seam go to the edge nodes: totals stay exact
-        x = np.clip(p.x, self._x0, self._x0 + (self._grid.shape[1] - 1) * self._grid.dx)
-        y = np.clip(p.y, self._y0, self._y0 + (self._grid.shape[0] - 1) * self._grid.dy)
-        return particle_totals_at_nodes(self._grid, x, y, q, strict=True)
+        x = np.clip(p.x, self._x0, self._x0 + (nc - 1) * g.dx)
+        y = np.clip(p.y, self._y0, self._y0 + (nr - 1) * g.dy)
+        q = np.ascontiguousarray(np.broadcast_to(q, (p.size,)), dtype=np.float64)
+        lost = scatter_to_nodes(
+            np.ascontiguousarray(x), np.ascontiguousarray(y), q,
+            self._x0 + cs.start * g.dx, self._y0 + rs.start * g.dy, g.dx, g.dy,
+            np.ascontiguousarray(self._closed[rs, cs]), out,
+        )  # fmt: skip
+        if lost:
+            raise TransferError(f"{lost} particle(s) lie outside the grid or among closed nodes")
+        return out
+
+    def window_view(self, name: str):
+        """Writable 2-D view of node field ``name`` over :attr:`active_window`."""
+        rs, cs = self.active_window
+        return self._grid.at_node[name].reshape(self._grid.shape)[rs, cs]
 
     def _push_to_grid(self, initial=False):
         g = self._grid
-        at = g.at_node
+        nr, nc = g.shape
+        box = self._bbox()
+        prev = getattr(self, "_box", None)
+        if box is None and prev is None:
+            win = (0, nr, 0, nc) if initial else (0, 0, 0, 0)
+        elif box is None:
+            win = prev
+        elif prev is None:
+            win = box if not initial else (0, nr, 0, nc)
+        else:  # union with the previous box: nodes the flow has left are reset
+            win = (min(box[0], prev[0]), max(box[1], prev[1]),
+                   min(box[2], prev[2]), max(box[3], prev[3]))  # fmt: skip
+        self._box = box
+        self._win = win
         area = g.dx * g.dy
         s, w = self._s, self._w
-        zeros = np.zeros(g.number_of_nodes)
-        vs = self._node_totals(s, s.volume) if s.size else zeros
-        vw = self._node_totals(w, w.volume) if w.size else zeros
+        vs = self.window_totals("solid", s.volume)
+        vw = self.window_totals("water", w.volume)
         hs, hw = vs / area, vw / area
-        n, alpha, h, _ = closure(hs, hw, self._two_layer, self._n_min, self._s_r)
-        at["debris_flow__solid_depth"][:] = hs
-        at["debris_flow__water_depth"][:] = hw
-        at["debris_flow__depth"][:] = h
-        at["debris_flow__porosity"][:] = np.where(h > 0.0, n, 0.0)
+        n, alpha, h, _ = closure(hs.ravel(), hw.ravel(), self._two_layer, self._n_min, self._s_r)
+        n, alpha, h = n.reshape(hs.shape), alpha.reshape(hs.shape), h.reshape(hs.shape)
+        view = self.window_view
+        view("debris_flow__solid_depth")[:] = hs
+        view("debris_flow__water_depth")[:] = hw
+        view("debris_flow__depth")[:] = h
+        view("debris_flow__porosity")[:] = np.where(h > 0.0, n, 0.0)
         only_w = (vs <= 0) & (vw > 0)  # water-only nodes report the water's values
-        ux = np.zeros(g.number_of_nodes)
-        uy = np.zeros(g.number_of_nodes)
+        ux = np.zeros(hs.shape)
+        uy = np.zeros(hs.shape)
         if s.size:
-            sx, sy = self._node_totals(s, s.volume * s.vx), self._node_totals(s, s.volume * s.vy)
+            sx, sy = (
+                self.window_totals("solid", s.volume * s.vx),
+                self.window_totals("solid", s.volume * s.vy),
+            )
             np.divide(sx, vs, out=ux, where=vs > 0)
             np.divide(sy, vs, out=uy, where=vs > 0)
         if w.size:
-            wx, wy = self._node_totals(w, w.volume * w.vx), self._node_totals(w, w.volume * w.vy)
+            wx, wy = (
+                self.window_totals("water", w.volume * w.vx),
+                self.window_totals("water", w.volume * w.vy),
+            )
             ux[only_w] = wx[only_w] / vw[only_w]
             uy[only_w] = wy[only_w] / vw[only_w]
-        at["debris_flow__x_velocity"][:] = ux
-        at["debris_flow__y_velocity"][:] = uy
+        view("debris_flow__x_velocity")[:] = ux
+        view("debris_flow__y_velocity")[:] = uy
         speed = np.sqrt(ux * ux + uy * uy)
-        at["debris_flow__speed"][:] = speed
-        pb = np.zeros(g.number_of_nodes)
+        view("debris_flow__speed")[:] = speed
+        pb = np.zeros(hs.shape)
         if s.size:
             c = self._cache["s"]
             p_part = self._rho_w * c["g_n"] * c["alpha"] * c["h"] + self._dp_b
-            num = self._node_totals(s, s.volume * p_part)
+            num = self.window_totals("solid", s.volume * p_part)
             np.divide(num, vs, out=pb, where=vs > 0)
         if w.size:
             c = self._cache["w"]
             p_part = self._rho_w * c["g_n"] * c["alpha"] * c["h"]
-            num = self._node_totals(w, w.volume * p_part)
+            num = self.window_totals("water", w.volume * p_part)
             pb[only_w] = num[only_w] / vw[only_w]
-        at["debris_flow__basal_pore_pressure"][:] = pb
+        view("debris_flow__basal_pore_pressure")[:] = pb
         _, _, rhob, _ = densities(n, alpha, self._rho_s, self._rho_w, self._s_r)
         rhob = np.where(hs > 0, rhob, self._rho_w)
-        np.maximum(at["debris_flow__maximum_depth"], h, out=at["debris_flow__maximum_depth"])
-        np.maximum(at["debris_flow__maximum_speed"], speed, out=at["debris_flow__maximum_speed"])
-        np.maximum(
-            at["debris_flow__maximum_impact_pressure"],
-            rhob * speed**2,
-            out=at["debris_flow__maximum_impact_pressure"],
-        )
-        arr = at["debris_flow__arrival_time"]
+        for name, val in (("debris_flow__maximum_depth", h),
+                          ("debris_flow__maximum_speed", speed),
+                          ("debris_flow__maximum_impact_pressure", rhob * speed**2)):  # fmt: skip
+            v = view(name)
+            np.maximum(v, val, out=v)
+        arr = view("debris_flow__arrival_time")
         new = np.isnan(arr) & (h >= self._arrival_depth)
         arr[new] = 0.0 if initial else self._time
 

@@ -606,14 +606,21 @@ def run_config(cfg: RunConfig, inputs: Inputs | None = None, progress: bool | No
     def track(_t=None):
         nonlocal max_ru
         if PORE_RATIO in grid.at_node:
-            ru = np.nan_to_num(np.asarray(grid.at_node[PORE_RATIO], dtype=float))
-            max_ru = ru.copy() if max_ru is None else np.maximum(max_ru, ru)
+            if max_ru is None:
+                max_ru = np.nan_to_num(np.asarray(grid.at_node[PORE_RATIO], dtype=float))
+                return
+            # only the flow's active window can change
+            rs, cs = flow.active_window
+            ru = np.nan_to_num(flow.window_view(PORE_RATIO))
+            block = max_ru.reshape(grid.shape)[rs, cs]
+            np.maximum(block, ru, out=block)
 
     track()
     fields = cfg.get("output.snapshot_fields")
     if fields is None:
         extra = (PORE_RATIO, "debris_flow__basal_excess_pore_pressure",
-                 "drainage_screen__drained_water_depth")  # fmt: skip
+                 "debris_flow__peclet_number", "debris_flow__saturated_fraction",
+                 "debris_flow__air_depth", "drainage_screen__drained_water_depth")  # fmt: skip
         fields = list(DEFAULT_SNAPSHOT_FIELDS) + list(extra)
     else:
         missing = [f for f in fields if f not in grid.at_node]

@@ -16,7 +16,6 @@ import numpy as np
 from landlab import Component
 
 from .flow import _CITE, SPHTwoPhaseFlow
-from .grid_transfer import volume_weighted_mean_at_nodes
 from .kernels.consolidation import (
     basal_gradient,
     ftcs_step,
@@ -442,33 +441,29 @@ class PoreConsolidation(Component):
             return
         basal = self._p[:, 0].copy()
         f.set_pore_pressure(basal, trapezoidal_mean(self._p))
-        s = f.solid_particles
-        g = self._grid
-        nr, nc = g.shape
-        x = np.clip(s.x, g.x_of_node[0], g.x_of_node[0] + (nc - 1) * g.dx)
-        y = np.clip(s.y, g.y_of_node[0], g.y_of_node[0] + (nr - 1) * g.dy)
-        vol = np.asarray(s.volume)
+        vol = np.asarray(f.solid_particles.volume)
         total_p = f.water_density * st["g_n"] * st["alpha"] * st["h"] + basal
         sigma = st["g_n"] * st["h"] * st["rho_bar"]
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = np.where(sigma > 0.0, total_p / sigma, 0.0)
-        den = volume_weighted_mean_at_nodes(g, x, y, vol, np.ones_like(vol), strict=False)
+        # node means over the flow's active window (every solid particle lies in it)
+        den = f.window_totals("solid", vol)
         has = den > 0.0
-        at["debris_flow__basal_excess_pore_pressure"][:] = volume_weighted_mean_at_nodes(
-            g, x, y, vol, basal, strict=False
-        )
-        at["debris_flow__pore_pressure_ratio"][:] = volume_weighted_mean_at_nodes(
-            g, x, y, vol, ratio, strict=False
-        )
-        pb = volume_weighted_mean_at_nodes(g, x, y, vol, total_p, strict=False)
-        at["debris_flow__basal_pore_pressure"][has] = pb[has]
+
+        def mean(values, weights=vol, d=den):
+            out = np.zeros(d.shape)
+            np.divide(f.window_totals("solid", weights * values), d, out=out, where=d > 0.0)
+            return out
+
+        f.window_view("debris_flow__basal_excess_pore_pressure")[:] = mean(basal)
+        f.window_view("debris_flow__pore_pressure_ratio")[:] = mean(ratio)
+        pb = f.window_view("debris_flow__basal_pore_pressure")
+        pb[has] = mean(total_p)[has]
         finite = np.isfinite(self._pe)
-        pe = volume_weighted_mean_at_nodes(
-            g, x, y, vol * finite, np.where(finite, self._pe, 0.0), strict=False
-        )
-        pe_w = volume_weighted_mean_at_nodes(g, x, y, vol * finite, np.ones_like(vol),
-                                             strict=False)  # fmt: skip
-        at["debris_flow__peclet_number"][:] = np.where(has & (pe_w <= 0.0), np.inf, pe)
+        w_pe = vol * finite
+        d_pe = f.window_totals("solid", w_pe)
+        pe = mean(np.where(finite, self._pe, 0.0), w_pe, d_pe)
+        f.window_view("debris_flow__peclet_number")[:] = np.where(has & (d_pe <= 0.0), np.inf, pe)
 
 
 def _number(name, value):

@@ -39,3 +39,19 @@ def test_readme_flow_example_runs(capsys):
     assert flow.elapsed_time == 10.0
     assert grid.at_node["debris_flow__maximum_depth"].max() > 0.5
     capsys.readouterr()
+
+
+def test_readme_coupled_example_runs(capsys):
+    """The third example continues the second: the four components in one loop."""
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    ns: dict = {}
+    exec(compile(blocks[1] + "\n" + blocks[2], "README.md", "exec"), ns)
+    flow, screen = ns["flow"], ns["screen"]
+    assert flow.elapsed_time == 20.0
+    released = ns["grid"].at_node["debris_flow__release_water_thickness"].sum()
+    total = flow.water_volume + flow.outflow_water_volume + screen.drained_water_volume
+    assert abs(total - released) <= 1e-10 * released
+    capsys.readouterr()

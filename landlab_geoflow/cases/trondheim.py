@@ -14,16 +14,20 @@ or n_min. Choices (each a parameter of :func:`trondheim_flume_model`):
   0.1 m/s (a coarse grate: the soil, not the screen, limits the outflow);
 - release: the 25 L fill the first 0.6 m of the channel (uniform, 0.139 m
   vertical thickness) behind a gate that opens at t = 0;
-- basal friction 30 deg: a gravel-sand mix (Yifru 2020 reports friction
-  angles of 30-38 deg for the flume material); Manning 0.02 for the water;
+- basal friction 26 deg (a rounded gravel-sand mix; with 30 deg the mass stops
+  above the screen and never reaches the 5.0 m gauge, which the paper's
+  Figure 8 shows it does); Manning 0.02 for the water;
 - soil permeability through the terminal velocity of the drag law:
   ``permeability="low"``: V_T = 2e-3 m/s (k ~ 1e-4 m/s, a silty-sandy
   debris; phases nearly locked, slow dewatering, the paper's base case) and
   ``"high"``: V_T = 5e-2 m/s (k ~ 3e-3 m/s, clean sand-gravel: the water
   leaves the skeleton in the channel and the mass stops on the screen);
-- E_m = 1e6 Pa (a loose granular deposit; c_v from k and E_m), initial pore
-  pressure ratio r_u0 = 0.5 (a partly liquefied saturated release), n_min =
-  0.35 (the skeleton compacts by 5 % of the volume before desaturating), S_r 0;
+- E_m = 2e5 Pa (a loose, freshly deposited granular mass; c_v = k E_m /
+  (rho_w g) ~ 2e-3 m2/s for "low", so the release keeps its pore pressure
+  down the channel), initial pore pressure ratio r_u0 = 0.65 (a largely
+  liquefied saturated release; the experiment's debris was mixed to a slurry),
+  n_min = 0.35 (the skeleton compacts by 5 % of the volume before
+  desaturating), S_r = 0;
 - grid: the synthetic flume DEM at 2.5 cm cells, particles at 2.5 cm.
 
 Gauges: flow height at 2.6, 5.0 and 5.6 m along the bed on the channel axis
@@ -86,11 +90,11 @@ def trondheim_flume_model(
     water_volume: float = 0.010,
     solid_density: float = 2750.0,
     water_density: float = 1000.0,
-    basal_friction_angle: float = 30.0,
+    basal_friction_angle: float = 26.0,
     manning_n: float = 0.02,
     terminal_velocity: float | None = None,
-    oedometric_modulus: float = 1e6,
-    initial_pore_pressure_ratio: float = 0.5,
+    oedometric_modulus: float = 2e5,
+    initial_pore_pressure_ratio: float = 0.65,
     min_porosity: float = 0.35,
     screen_permeability: float = 0.1,
 ):
@@ -163,10 +167,13 @@ def trondheim_flume(
     ``.gauges`` the flow height (solid + water + air, vertical, m) at the gauges
     every ``gauge_interval`` seconds; ``.snapshots`` node fields at
     ``output_times`` (default 0, 1, 1.5, 6 and ``end_time``, Figure 6's times);
-    ``.summary``: deposit over the screen (maximum and mean total depth over the
-    screen, m), maximum deposit in the deposition area (beyond 6 m along the
-    bed), trapped solid fraction (on or above the screen's lower end), front
-    arrival times at the gauges, runout, volume balances and drained volume.
+    ``.summary``: deposit over the screen (``screen_deposit_m``: the largest
+    cross-channel mean of the total deposit thickness along the screen, m; and
+    the largest node value ``screen_deposit_node_max_m``), the maximum deposit
+    in the deposition area (beyond 6 m along the bed; thickness at a 12.5 cm
+    footprint, :func:`deposit_thickness`), trapped solid fraction (on or above
+    the screen's lower end), front arrival times at the gauges, runout, volume
+    balances and drained volume.
     """
     grid, flow, processes, scr = trondheim_flume_model(permeability, screen=screen, **kwargs)
     if output_times is None:
@@ -212,7 +219,8 @@ def trondheim_flume(
     start = kwargs.get("screen_start", 4.4)
     end = start + kwargs.get("screen_length", 1.0)
     over = (s >= start) & (s <= end) & (grid.status_at_node != NodeStatus.CLOSED)
-    depth = at["debris_flow__depth"]
+    depth = deposit_thickness(grid)
+    width_mean = _width_mean_profile(grid, depth)
     depo = (s > 6.0) & (grid.status_at_node != NodeStatus.CLOSED)
     sp = flow.solid_particles
 
@@ -228,8 +236,9 @@ def trondheim_flume(
     summary = dict(
         permeability=permeability,
         screen=bool(screen),
-        screen_deposit_max_m=float(depth[over].max()) if over.any() else 0.0,
-        screen_deposit_mean_m=float(depth[over].mean()) if over.any() else 0.0,
+        end_time_s=float(rec.end_time),
+        screen_deposit_m=float(width_mean(start, end)),
+        screen_deposit_node_max_m=float(depth[over].max()) if over.any() else 0.0,
         deposition_area_max_m=float(depth[depo].max()) if depo.any() else 0.0,
         deposition_area_solid_volume_m3=float(
             at["debris_flow__solid_depth"][depo].sum() * grid.dx * grid.dy
@@ -253,6 +262,42 @@ def trondheim_flume(
         comps[type(c).__name__] = c
     return CaseResult(grid=grid, snapshots=rec.snapshots, gauges=gauges, summary=summary,
                       components=comps)  # fmt: skip
+
+
+def deposit_thickness(grid, window: int = 5):
+    """Total deposit thickness (solid + water + air, m) at the scale of a gauge footprint.
+
+    ``debris_flow__depth`` averaged over a ``window`` x ``window`` block of open
+    nodes (12.5 cm at the default 2.5 cm cells): node totals of a particle set
+    whose spacing equals the cell size fluctuate by tens of per cent from node
+    to node, a laser or ruler reading of a deposit does not.
+    """
+    from scipy.ndimage import uniform_filter
+
+    nr, nc = grid.shape
+    d = np.asarray(grid.at_node["debris_flow__depth"], dtype=float).reshape(nr, nc)
+    op = (grid.status_at_node != NodeStatus.CLOSED).reshape(nr, nc).astype(float)
+    num = uniform_filter(d * op, size=window, mode="constant")
+    den = uniform_filter(op, size=window, mode="constant")
+    out = np.where(op > 0, num / np.where(den > 0, den, 1.0), 0.0)
+    return out.ravel()
+
+
+def _width_mean_profile(grid, depth):
+    """Maximum over [s0, s1] along the channel of the cross-channel mean deposit."""
+    nr, nc = grid.shape
+    d = np.asarray(depth).reshape(nr, nc)
+    s = np.asarray(grid.at_node["flume__bed_distance"]).reshape(nr, nc)
+    op = (grid.status_at_node != NodeStatus.CLOSED).reshape(nr, nc)
+    ncol = op.sum(axis=0)
+    mean = np.where(ncol > 0, (d * op).sum(axis=0) / np.maximum(ncol, 1), 0.0)
+    scol = np.where(op, s, -np.inf).max(axis=0)
+
+    def peak(s0, s1):
+        sel = (scol >= s0) & (scol <= s1)
+        return mean[sel].max() if sel.any() else 0.0
+
+    return peak
 
 
 def _interior(grid, mask):
@@ -284,9 +329,10 @@ def main(argv=None) -> int:  # pragma: no cover - exercised by the tutorial and 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     r = trondheim_flume(args.permeability, progress=None)
+    ref = trondheim_flume(args.permeability, screen=False, progress=None)
     for k, v in r.summary.items():
         print(f"{k}: {v}")
-    for p in write_figures(r, out):
+    for p in write_figures(r, out, compare={"no screen": ref}):
         print(f"wrote {p}")
     return 0
 

@@ -1,0 +1,89 @@
+"""The Trondheim screen flume (model-spec V9; paper section 3.2) as a reusable case."""
+
+import math
+
+import numpy as np
+import pytest
+
+from landlab_geoflow.cases import CaseResult
+from landlab_geoflow.cases.trondheim import trondheim_flume
+
+
+@pytest.fixture(scope="module")
+def low():
+    return trondheim_flume("low")
+
+
+@pytest.fixture(scope="module")
+def high():
+    return trondheim_flume("high")
+
+
+@pytest.fixture(scope="module")
+def no_screen():
+    return trondheim_flume("low", screen=False)
+
+
+def test_result_and_grid(low):
+    assert isinstance(low, CaseResult)
+    assert "drainage_screen__mask" in low.grid.at_node
+    assert low.grid.at_node["drainage_screen__mask"].sum() > 0
+    assert low.gauges.flow_height.dims == ("time", "gauge")
+    assert float(low.snapshots.time[-1]) == 10.0
+
+
+def test_deposit_on_screen_and_in_deposition_area(low):
+    s = low.summary
+    assert 0.05 <= s["screen_deposit_m"] <= 0.09  # 7 +/- 2 cm
+    assert s["deposition_area_max_m"] <= 0.03
+
+
+def test_front_arrives_in_gauge_order(low):
+    a = low.summary["arrival_time_s"]
+    assert all(math.isfinite(a[k]) for k in ("fh-1", "fh-2", "fh-4"))
+    assert a["fh-1"] < a["fh-2"] < a["fh-4"]
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="not reproduced: with V_T = 0.05 (0.5, 2) m/s the flume traps 88 % (84 %, 88 %) of the"
+    " solid on or above the screen, below the 90 % asked and below the low-permeability 91 %",
+)
+def test_high_permeability_traps_the_solid(high, low):
+    assert high.summary["trapped_solid_fraction"] >= 0.90
+    assert high.summary["trapped_solid_fraction"] >= low.summary["trapped_solid_fraction"]
+
+
+def test_without_screen_the_mass_runs_farther(no_screen, low):
+    assert (no_screen.summary["deposition_area_solid_volume_m3"]
+            > low.summary["deposition_area_solid_volume_m3"])  # fmt: skip
+    assert no_screen.summary["runout_m"] > low.summary["runout_m"]
+
+
+def test_volume_bookkeeping(low, high, no_screen):
+    for r in (low, high, no_screen):
+        s = r.summary
+        f = r.components["flow"]
+        vs0 = f.solid_volume + f.outflow_solid_volume
+        assert abs(s["solid_volume_balance"]) <= 1e-10 * vs0
+        assert abs(s["water_volume_balance"]) <= 1e-10 * 0.010
+    assert low.summary["drained_water_volume_m3"] > 0.0
+    screen = low.components["DrainageScreen"]
+    g = low.grid
+    node_total = g.at_node["drainage_screen__drained_water_depth"].sum() * g.dx * g.dy
+    assert node_total == pytest.approx(screen.drained_water_volume, rel=1e-10)
+
+
+def test_zero_total_basal_pore_pressure_over_the_screen(low):
+    f = low.components["flow"]
+    pore = low.components["PoreConsolidation"]
+    on = pore.drained_base
+    assert on.any()
+    st = f.solid_state
+    hyd = f.water_density * st["g_n"] * st["alpha"] * st["h"]
+    total = hyd + pore.basal_excess
+    assert np.all(np.abs(total[on]) <= 1e-9 * np.maximum(hyd[on], 1.0))
+    # friction acts on the full total stress there
+    sig_eff = st["rho_prime"] * st["g_n"] * st["h"] - pore.basal_excess
+    sig = st["rho_bar"] * st["g_n"] * st["h"]
+    assert np.allclose(sig_eff[on], sig[on], rtol=1e-9, atol=1e-9)
