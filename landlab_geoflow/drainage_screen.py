@@ -268,7 +268,10 @@ class DrainageScreen(Component):
             return
         over = self.on_screen(s.x, s.y)
         if self._pore is not None:
+            # drained base where the particles are now, imposed at once (the state the
+            # flow's next step sees is exactly drained over the screen)
             self._pore.set_drained_base(over)
+            self._pore.impose_drained_base()
             return
         st = f.solid_state
         base = np.where(over, -f.water_density * st["g_n"] * st["alpha"] * st["h"], 0.0)

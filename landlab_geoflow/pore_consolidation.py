@@ -394,6 +394,22 @@ class PoreConsolidation(Component):
         if self._ids.size:
             self._store_drained[self._ids] = self._drained
 
+    def impose_drained_base(self):
+        """Re-impose the drained basal value on the drained columns for the flow's
+        current state (after a sink such as a screen changed the flow without a step).
+
+        Only the basal node of drained columns changes (to ``-rho_w g_n alpha h``); the
+        flow and the node fields are updated.
+        """
+        st = self._flow.solid_state
+        self._sync(st)
+        if self._ids.size == 0 or not self._drained.any():
+            return
+        base = -self._flow.water_density * st["g_n"] * st["alpha"] * st["h"]
+        d = self._drained & (st["alpha"] * st["h"] > _DRY)
+        self._p[d, 0] = base[d]
+        self._push(st)
+
     # -------------------------------------------------------------- stepping
     def run_one_step(self, dt):
         """Advance the columns by ``dt`` (s), after ``flow.run_one_step(dt)``; returns dt."""

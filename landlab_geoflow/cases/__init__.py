@@ -1,5 +1,6 @@
 """Reusable cases: verification set-ups, the paper's cases and real terrain."""
 
+from .colima import colima
 from .dam_break import seed_dam_break
 from .popocatepetl import popocatepetl
 from .registry import builtin_cases, case_config_path
@@ -12,6 +13,7 @@ __all__ = [
     "UCL_GAUGES",
     "builtin_cases",
     "case_config_path",
+    "colima",
     "popocatepetl",
     "seed_dam_break",
     "trondheim_flume",

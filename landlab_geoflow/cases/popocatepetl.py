@@ -21,7 +21,7 @@ from ..config import load_config
 from .registry import case_config_path
 from .result import CaseResult
 
-__all__ = ["popocatepetl", "popocatepetl_config"]
+__all__ = ["fronts", "popocatepetl", "popocatepetl_config"]
 
 
 def popocatepetl_config(overrides: dict | None = None):
@@ -49,3 +49,62 @@ def popocatepetl(overrides: dict | None = None, progress: bool | None = False) -
     from ..model_setup import run_config
 
     return run_config(popocatepetl_config(overrides), progress=progress)
+
+
+def fronts(result, threshold: float = 0.05, zone: float = 300.0) -> list[dict]:
+    """Solid and water fronts along the thalweg at each snapshot (model-spec V10 checks).
+
+    For every snapshot time: ``solid_front_m`` and ``water_front_m`` (distance
+    along the thalweg from the release's upstream end to the farthest node with
+    more than ``threshold`` of partial depth), and ``front_porosity`` (the
+    porosity of the frontal zone: water over solid plus water, by volume, over
+    the nodes within ``zone`` metres behind the water front).
+    """
+
+    from ..model_setup import runout_distance
+
+    inputs = result.components["inputs"]
+    grid, thalweg, release = result.grid, inputs.thalweg, inputs.release_mask
+    ds = result.snapshots
+    out = []
+    for t in ds.time.values:
+        snap = ds.sel(time=t)
+        hs = snap["debris_flow__solid_depth"].values.ravel()
+        hw = snap["debris_flow__water_depth"].values.ravel()
+        xs = runout_distance(grid, hs, release, threshold, thalweg)
+        xw = runout_distance(grid, hw, release, threshold, thalweg)
+        # frontal zone: nodes whose own thalweg distance lies within `zone` of the front
+        wet = (hs + hw) > threshold
+        n_front = float("nan")
+        if wet.any():
+            s_nodes = _thalweg_distance(grid, thalweg, release)
+            sel = wet & (s_nodes >= xw - zone)
+            if sel.any():
+                n_front = float(hw[sel].sum() / (hs[sel] + hw[sel]).sum())
+        out.append(dict(time_s=float(t), solid_front_m=xs, water_front_m=xw,
+                        front_porosity=n_front))  # fmt: skip
+    return out
+
+
+def _thalweg_distance(grid, thalweg, release):
+    """Distance along the thalweg (from the release's upstream end) of every node."""
+    import math
+
+    import numpy as np
+    from scipy.spatial import cKDTree
+
+    xy, s = thalweg[:, :2], thalweg[:, 2]
+    step = 0.25 * grid.dx
+    pts, ss = [xy[:1]], [s[:1]]
+    for i in range(len(xy) - 1):
+        seg = np.hypot(*(xy[i + 1] - xy[i]))
+        k = max(1, int(math.ceil(seg / step)))
+        f = np.arange(1, k + 1) / k
+        pts.append(xy[i] + f[:, None] * (xy[i + 1] - xy[i]))
+        ss.append(s[i] + f * (s[i + 1] - s[i]))
+    tree = cKDTree(np.concatenate(pts))
+    sd = np.concatenate(ss)
+    nodes = np.column_stack([grid.x_of_node, grid.y_of_node])
+    _, i_n = tree.query(nodes)
+    _, i_r = tree.query(nodes[np.asarray(release, dtype=bool)])
+    return sd[i_n] - sd[i_r].min()
