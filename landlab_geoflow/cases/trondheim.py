@@ -56,6 +56,7 @@ from ..dewatering import Dewatering
 from ..drainage_screen import DrainageScreen
 from ..driver import run_coupled
 from ..flow import SPHTwoPhaseFlow
+from ..kernels.closure import closure
 from ..pore_consolidation import PoreConsolidation
 from ..synthetic_dem import trondheim_flume as flume_dem
 from .result import CaseResult
@@ -182,17 +183,14 @@ def trondheim_flume(
     times, heights = [], []
     next_t = [0.0]
 
+    dew_min = processes[0].min_porosity
+
     def height_at_gauges():
+        """Total flow height (solid + water + air) by the two-layer closure of SPH heights."""
         hs = flow.sample(gx, gy, "solid")[0]
         hw = flow.sample(gx, gy, "water")[0]
-        st = flow.solid_state
-        del st
-        from ..kernels.closure import closure
-
         _, _, h, _ = closure(hs, hw, True, dew_min, 0.0)
         return h
-
-    dew_min = processes[0].min_porosity
 
     def on_step(t):
         if t + 1e-12 >= next_t[0]:
