@@ -16,25 +16,10 @@ from __future__ import annotations
 import numpy as np
 from landlab import Component
 
+from .citation import CITATION
 from .kernels.closure import closure
 
 __all__ = ["Dewatering"]
-
-_CITE = """
-@article{tayyebi2022twophase,
-  author = {Moussavi Tayyebi, Saeid and Pastor, Manuel and Hern{\\'a}ndez, Andrei and
-            Gao, Lingang and Mart{\\'i}n Stickle, Miguel and Yifru, Ashenafi Lulseged and
-            Thakur, Vikas},
-  title = {Two-Phase Two-Layer Depth-Integrated {SPH-FD} Model: Application to Lahars
-           and Debris Flows},
-  journal = {Land},
-  volume = {11},
-  number = {10},
-  pages = {1629},
-  year = {2022},
-  doi = {10.3390/land11101629}
-}
-"""
 
 
 def _field(units, doc, intent="out", optional=False):
@@ -99,7 +84,7 @@ class Dewatering(Component):
 
     _name = "Dewatering"
     _unit_agnostic = False
-    _cite_as = _CITE
+    _cite_as = CITATION
     _info = {
         "debris_flow__solid_depth": _field(
             "m", "Vertical partial depth of the solid phase", intent="in"

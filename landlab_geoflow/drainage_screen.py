@@ -39,28 +39,13 @@ import math
 import numpy as np
 from landlab import Component
 
+from .citation import CITATION
 from .grid_transfer import particle_totals_at_nodes, volume_weighted_mean_at_nodes
 
 __all__ = ["DrainageScreen"]
 
 MASK = "drainage_screen__mask"
 DRAINED = "drainage_screen__drained_water_depth"
-
-_CITE = """
-@article{tayyebi2022twophase,
-  author = {Moussavi Tayyebi, Saeid and Pastor, Manuel and Hern{\\'a}ndez, Andrei and
-            Gao, Lingang and Mart{\\'i}n Stickle, Miguel and Yifru, Ashenafi Lulseged and
-            Thakur, Vikas},
-  title = {Two-Phase Two-Layer Depth-Integrated {SPH-FD} Model: Application to Lahars
-           and Debris Flows},
-  journal = {Land},
-  volume = {11},
-  number = {10},
-  pages = {1629},
-  year = {2022},
-  doi = {10.3390/land11101629}
-}
-"""
 
 
 class DrainageScreen(Component):
@@ -110,7 +95,7 @@ class DrainageScreen(Component):
 
     _name = "DrainageScreen"
     _unit_agnostic = False
-    _cite_as = _CITE
+    _cite_as = CITATION
     _info = {
         MASK: dict(
             dtype=np.uint8,

@@ -18,6 +18,7 @@ from landlab import Component, NodeStatus, RasterModelGrid
 from scipy.ndimage import distance_transform_edt
 
 from .bed_surface import BedSurface
+from .citation import CITATION
 from .grid_transfer import TransferError
 from .kernels.basal import coulomb_deceleration, manning_implicit, voellmy_acceleration
 from .kernels.boundaries import OUTSIDE, enforce_walls, wall_kernel_fraction, wrap
@@ -30,26 +31,6 @@ from .kernels.transfer import scatter_to_nodes
 from .particles import RELEASE_SOLID, RELEASE_WATER, ParticleSet, seed_particles
 
 __all__ = ["SPHTwoPhaseFlow"]
-
-_CITE = """
-@article{tayyebi2022twophase,
-  author = {Moussavi Tayyebi, Saeid and Pastor, Manuel and Hern{\\'a}ndez, Andrei and
-            Gao, Lingang and Mart{\\'i}n Stickle, Miguel and Yifru, Ashenafi Lulseged and
-            Thakur, Vikas},
-  title = {Two-Phase Two-Layer Depth-Integrated {SPH-FD} Model: Application to Lahars
-           and Debris Flows},
-  journal = {Land},
-  volume = {11},
-  number = {10},
-  pages = {1629},
-  year = {2022},
-  doi = {10.3390/land11101629}
-}
-@misc{landlab_geoflow,
-  title = {landlab\\_geoflow: two-phase two-layer SPH-FD debris flows for Landlab},
-  year = {2026}
-}
-"""
 
 
 def _out(units, doc, dtype=float, optional=False, intent="out"):
@@ -211,7 +192,7 @@ class SPHTwoPhaseFlow(Component):
 
     _name = "SPHTwoPhaseFlow"
     _unit_agnostic = False
-    _cite_as = _CITE
+    _cite_as = CITATION
     _info = {
         "topographic__elevation": dict(
             dtype=float,

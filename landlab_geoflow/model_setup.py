@@ -551,6 +551,16 @@ def runout_distance(grid, max_depth, release_mask, threshold, thalweg=None) -> f
 
         d = distance_transform_edt(~release.reshape(grid.shape), sampling=(grid.dy, grid.dx))
         return float(d.reshape(-1)[foot].max())
+    return float(max(0.0, thalweg_distance_at_nodes(grid, thalweg, release)[foot].max()))
+
+
+def thalweg_distance_at_nodes(grid, thalweg, release_mask) -> np.ndarray:
+    """Distance (m) along the thalweg of every node, from the release's upstream end.
+
+    Each node takes the along-thalweg distance of its nearest point on the
+    polyline ``thalweg`` (``x, y, s`` rows), densified to a quarter cell; the
+    origin is the smallest such distance over the release nodes.
+    """
     from scipy.spatial import cKDTree
 
     xy, s = thalweg[:, :2], thalweg[:, 2]
@@ -564,10 +574,9 @@ def runout_distance(grid, max_depth, release_mask, threshold, thalweg=None) -> f
         ss.append(s[i] + f * (s[i + 1] - s[i]))
     tree = cKDTree(np.concatenate(pts))
     sd = np.concatenate(ss)
-    nodes = np.column_stack([grid.x_of_node, grid.y_of_node])
-    _, i_f = tree.query(nodes[foot])
-    _, i_r = tree.query(nodes[release])
-    return float(max(0.0, sd[i_f].max() - sd[i_r].min()))
+    _, i_n = tree.query(np.column_stack([grid.x_of_node, grid.y_of_node]))
+    d = sd[i_n]
+    return d - d[np.asarray(release_mask, dtype=bool)].min()
 
 
 # -------------------------------------------------------------------- run

@@ -15,7 +15,8 @@ import math
 import numpy as np
 from landlab import Component
 
-from .flow import _CITE, SPHTwoPhaseFlow
+from .citation import CITATION
+from .flow import SPHTwoPhaseFlow
 from .kernels.consolidation import (
     basal_gradient,
     ftcs_step,
@@ -127,7 +128,7 @@ class PoreConsolidation(Component):
 
     _name = "PoreConsolidation"
     _unit_agnostic = False
-    _cite_as = _CITE
+    _cite_as = CITATION
     _info = {
         "topographic__elevation": dict(
             dtype=float,

@@ -60,51 +60,26 @@ def fronts(result, threshold: float = 0.05, zone: float = 300.0) -> list[dict]:
     porosity of the frontal zone: water over solid plus water, by volume, over
     the nodes within ``zone`` metres behind the water front).
     """
-
-    from ..model_setup import runout_distance
+    from ..model_setup import thalweg_distance_at_nodes
 
     inputs = result.components["inputs"]
-    grid, thalweg, release = result.grid, inputs.thalweg, inputs.release_mask
-    ds = result.snapshots
+    grid = result.grid
+    s_nodes = thalweg_distance_at_nodes(grid, inputs.thalweg, inputs.release_mask)
+
+    def front(depth):
+        wet = depth > threshold
+        return float(max(0.0, s_nodes[wet].max())) if wet.any() else 0.0
+
     out = []
+    ds = result.snapshots
     for t in ds.time.values:
         snap = ds.sel(time=t)
         hs = snap["debris_flow__solid_depth"].values.ravel()
         hw = snap["debris_flow__water_depth"].values.ravel()
-        xs = runout_distance(grid, hs, release, threshold, thalweg)
-        xw = runout_distance(grid, hw, release, threshold, thalweg)
-        # frontal zone: nodes whose own thalweg distance lies within `zone` of the front
-        wet = (hs + hw) > threshold
-        n_front = float("nan")
-        if wet.any():
-            s_nodes = _thalweg_distance(grid, thalweg, release)
-            sel = wet & (s_nodes >= xw - zone)
-            if sel.any():
-                n_front = float(hw[sel].sum() / (hs[sel] + hw[sel]).sum())
-        out.append(dict(time_s=float(t), solid_front_m=xs, water_front_m=xw,
+        xw = front(hw)
+        # frontal zone: wet nodes whose thalweg distance lies within `zone` of the water front
+        sel = ((hs + hw) > threshold) & (s_nodes >= xw - zone)
+        n_front = float(hw[sel].sum() / (hs[sel] + hw[sel]).sum()) if sel.any() else float("nan")
+        out.append(dict(time_s=float(t), solid_front_m=front(hs), water_front_m=xw,
                         front_porosity=n_front))  # fmt: skip
     return out
-
-
-def _thalweg_distance(grid, thalweg, release):
-    """Distance along the thalweg (from the release's upstream end) of every node."""
-    import math
-
-    import numpy as np
-    from scipy.spatial import cKDTree
-
-    xy, s = thalweg[:, :2], thalweg[:, 2]
-    step = 0.25 * grid.dx
-    pts, ss = [xy[:1]], [s[:1]]
-    for i in range(len(xy) - 1):
-        seg = np.hypot(*(xy[i + 1] - xy[i]))
-        k = max(1, int(math.ceil(seg / step)))
-        f = np.arange(1, k + 1) / k
-        pts.append(xy[i] + f[:, None] * (xy[i + 1] - xy[i]))
-        ss.append(s[i] + f * (s[i + 1] - s[i]))
-    tree = cKDTree(np.concatenate(pts))
-    sd = np.concatenate(ss)
-    nodes = np.column_stack([grid.x_of_node, grid.y_of_node])
-    _, i_n = tree.query(nodes)
-    _, i_r = tree.query(nodes[np.asarray(release, dtype=bool)])
-    return sd[i_n] - sd[i_r].min()
