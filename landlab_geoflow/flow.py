@@ -342,6 +342,7 @@ class SPHTwoPhaseFlow(Component):
         self._ell_floor = 0.25 * self._ell0
         self._sid = np.arange(solid.size, dtype=np.int64)
         self._wid = np.arange(water.size, dtype=np.int64)
+        self._partner = _colocated_partners(solid, water)
         self._dp_b = np.zeros(solid.size)
         self._dp_mean = np.zeros(solid.size)
         self._time = 0.0
@@ -1091,14 +1092,26 @@ class SPHTwoPhaseFlow(Component):
             x_rk = [x0[i] + dt * v2[i] for i in range(4)]
             abar = list(a2)
         with self._tick("interaction"):
-            vs1, vsb, held, vw1, vwb = self._interaction(d1, v0, abar, f_s, dt)
-        # positions: RK positions corrected by the interaction's mean-velocity change
-        xs_new = x_rk[0] + dt * (vsb[:, 0] - (v0[0] + 0.5 * dt * (abar[0] + fric[0])))
-        ys_new = x_rk[1] + dt * (vsb[:, 1] - (v0[1] + 0.5 * dt * (abar[1] + fric[1])))
-        xs_new[held] = x0[0][held]
-        ys_new[held] = x0[1][held]
-        xw_new = x_rk[2] + dt * (vwb[:, 0] - (v0[2] + 0.5 * dt * abar[2]))
-        yw_new = x_rk[3] + dt * (vwb[:, 1] - (v0[3] + 0.5 * dt * abar[3]))
+            vs1, vsb, held, vw1, vwb, (pi, pj, phi) = self._interaction(d1, v0, abar, f_s, dt)
+        # positions: the interaction's mean velocity plus the RK scheme's higher-order
+        # residual (RK position minus its own first two Taylor terms); co-located
+        # partners share the mass-weighted residual of the pair, so that locked
+        # phases move together
+        res = [x_rk[i] - x0[i] - dt * (v0[i] + 0.5 * dt * (abar[i] + fric[i])) for i in range(4)]
+        res[0][held] = 0.0  # a held solid does not move; water next to it follows
+        res[1][held] = 0.0
+        if pi.size:
+            ms_p = self._rho_s * d1["s"]["hp"][pi]
+            mw_p = self._rho_w * d1["w"]["hp"][pj]
+            ws_p = np.where(held[pi], 1.0, ms_p / (ms_p + mw_p))
+            for a, b in ((0, 2), (1, 3)):
+                mix = ws_p * res[a][pi] + (1.0 - ws_p) * res[b][pj]
+                res[a][pi] += phi * (mix - res[a][pi])
+                res[b][pj] += phi * (mix - res[b][pj])
+        xs_new = x0[0] + dt * vsb[:, 0] + res[0]
+        ys_new = x0[1] + dt * vsb[:, 1] + res[1]
+        xw_new = x0[2] + dt * vwb[:, 0] + res[2]
+        yw_new = x0[3] + dt * vwb[:, 1] + res[3]
         self._particle_steps += ns + nw
         self._n_steps += 1
         self._apply_boundaries("s", x0[0], x0[1], xs_new, ys_new, vs1)
@@ -1231,14 +1244,33 @@ class SPHTwoPhaseFlow(Component):
             w_at_s = own_s[:, :4] + (sm_ws - sm_ss[:, :4])
             s_at_w = own_w + (sm_sw[:, :4] - sm_ww)
             f_at_w = np.ascontiguousarray(sm_sw[:, 4])
+            hw_at, hs_at = ds["hcross"].copy(), dw["hcross"].copy()
+            # a co-located particle of the other phase carries that phase's value at
+            # the point: blend it in, so that partners solve the same local problem
+            i, j, phi = self._partner_weights(ds["ell"], dw["ell"])
+            if i.size:
+                p1, q1 = phi[:, None], 1.0 - phi[:, None]
+                w_at_s[i] = p1 * own_w[j] + q1 * w_at_s[i]
+                s_at_w[j] = p1 * own_s[i, :4] + q1 * s_at_w[j]
+                f_at_w[j] = phi * f_s[i] + (1.0 - phi) * f_at_w[j]
+                hw_at[i] = phi * dw["hp"][j] + (1.0 - phi) * hw_at[i]
+                hs_at[j] = phi * ds["hp"][i] + (1.0 - phi) * hs_at[j]
+            n_s, n_w = ds["n"].copy(), dw["n"].copy()
+            if i.size:  # partners: the mean of the two closures' porosities
+                n_s[i] = (1.0 - 0.5 * phi) * ds["n"][i] + 0.5 * phi * dw["n"][j]
+                n_w[j] = (1.0 - 0.5 * phi) * dw["n"][j] + 0.5 * phi * ds["n"][i]
         else:
             w_at_s = np.zeros((ns, 4))
             s_at_w = np.zeros((nw, 4))
             f_at_w = np.zeros(nw)
+            hw_at, hs_at = np.zeros(ns), np.zeros(nw)
+            i = j = np.zeros(0, dtype=np.int64)
+            phi = np.zeros(0)
+            n_s = d["s"]["n"] if ns else np.zeros(0)
+            n_w = d["w"]["n"] if nw else np.zeros(0)
         if ns:
             ds = d["s"]
-            hw_at = ds["hcross"]
-            c = drag_coefficient(ds["n"], hw_at, rs, rw, g, self._vt, self._m_exp)
+            c = drag_coefficient(n_s, hw_at, rs, rw, g, self._vt, self._m_exp)
             vs1, vsb, held = interaction_update(
                 True,
                 rs * ds["hp"],
@@ -1256,10 +1288,10 @@ class SPHTwoPhaseFlow(Component):
             )
         if nw:
             dw = d["w"]
-            c = drag_coefficient(dw["n"], dw["hp"], rs, rw, g, self._vt, self._m_exp)
+            c = drag_coefficient(n_w, dw["hp"], rs, rw, g, self._vt, self._m_exp)
             vw1, vwb, _ = interaction_update(
                 False,
-                rs * dw["hcross"],
+                rs * hs_at,
                 rw * dw["hp"],
                 c,
                 np.ascontiguousarray(s_at_w[:, :2]),
@@ -1280,7 +1312,38 @@ class SPHTwoPhaseFlow(Component):
                 manning_implicit(vx, vy, vbx, vby, sp, dw["h"] / dw["sf"], self._manning, g, dt)
                 vw1 = np.column_stack((vx, vy))
                 vwb = np.column_stack((vbx, vby))
-        return vs1, vsb, held, vw1, vwb
+        return vs1, vsb, held, vw1, vwb, (i, j, phi)
+
+    _PARTNER_RADIUS = 0.1  # co-location radius, in smoothing lengths
+
+    def _partner_weights(self, ell_s, ell_w):
+        """Co-located solid/water partners and their blending weights.
+
+        Particles of the two phases seeded at the same lattice point are partners.
+        Returns the current indices ``(i_solid, j_water)`` of the partners still
+        within ``_PARTNER_RADIUS`` mean smoothing lengths of each other and the
+        weight ``phi = (1 - (d / r)^2)^2`` (1 when co-located, 0 at the radius).
+        """
+        e = np.zeros(0, dtype=np.int64)
+        s, w = self._s, self._w
+        if s.size == 0 or w.size == 0 or self._partner.size == 0:
+            return e, e, np.zeros(0)
+        pid = self._partner[self._sid]
+        pos_w = np.full(max(int(self._wid.max()), int(self._partner.max())) + 1, -1, np.int64)
+        pos_w[self._wid] = np.arange(w.size)
+        i = np.flatnonzero(pid >= 0)
+        j = pos_w[pid[i]]
+        i, j = i[j >= 0], j[j >= 0]
+        ddx = s.x[i] - w.x[j]
+        if self._perx:
+            ddx -= self._period_x * np.round(ddx / self._period_x)
+        ddy = self._ky(s.y[i]) - self._ky(w.y[j])
+        if self._kper[1] > 0.0:
+            ddy -= self._kper[1] * np.round(ddy / self._kper[1])
+        r = self._PARTNER_RADIUS * 0.5 * (ell_s[i] + ell_w[j])
+        q = (ddx * ddx + ddy * ddy) / (r * r)
+        near = q < 1.0
+        return i[near], j[near], (1.0 - q[near]) ** 2
 
     def _apply_boundaries(self, key, xo, yo, xn, yn, v1):
         p = self._s if key == "s" else self._w
@@ -1457,6 +1520,18 @@ class SPHTwoPhaseFlow(Component):
         arr = view("debris_flow__arrival_time")
         new = np.isnan(arr) & (h >= self._arrival_depth)
         arr[new] = 0.0 if initial else self._time
+
+
+def _colocated_partners(solid, water):
+    """For each solid particle (by seeding index), the water particle seeded at the
+    same point, or -1."""
+    out = np.full(solid.size, -1, dtype=np.int64)
+    if solid.size == 0 or water.size == 0:
+        return out
+    kw = {xy: k for k, xy in enumerate(zip(water.x.tolist(), water.y.tolist(), strict=True))}
+    for k, key in enumerate(zip(solid.x.tolist(), solid.y.tolist(), strict=True)):
+        out[k] = kw.get(key, -1)
+    return out
 
 
 def _positive(name, value):

@@ -407,8 +407,7 @@ class PoreConsolidation(Component):
         if self._ids.size == 0 or not self._drained.any():
             return
         base = -self._flow.water_density * st["g_n"] * st["alpha"] * st["h"]
-        d = self._drained & (st["alpha"] * st["h"] > _DRY)
-        self._p[d, 0] = base[d]
+        self._p[self._drained, 0] = base[self._drained]
         self._push(st)
 
     # -------------------------------------------------------------- stepping
@@ -441,6 +440,9 @@ class PoreConsolidation(Component):
         else:
             implicit_step(self._p, r, a, b, self._drained, base, _SCHEMES[self._scheme])
         self._p[~wet] = 0.0
+        # a drained base has zero total pressure, also under a (nearly) dry column
+        dry_drained = self._drained & ~wet
+        self._p[dry_drained, 0] = base[dry_drained]
         self._h_old = h.copy()
         self._n_old = st["n"].copy()
         self._push(st)

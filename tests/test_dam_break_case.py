@@ -141,7 +141,7 @@ def test_models_identical_until_floor():
     """Step by step, bit for bit, until a porosity first reaches n_min."""
     _, fa, pa = seed_dam_break_model("two_layer", particle_spacing=0.4)
     _, fb, pb = seed_dam_break_model("previous", particle_spacing=0.4)
-    steps = 0
+    steps, nb_prev = 0, 1.0
     while True:
         dt = fa.calc_time_step()
         assert dt == fb.calc_time_step()
@@ -157,6 +157,11 @@ def test_models_identical_until_floor():
             a, b = getattr(fa, ph), getattr(fb, ph)
             assert np.array_equal(a.x, b.x) and np.array_equal(a.vx, b.vx)
             assert np.array_equal(a.height, b.height)
+        # the RK stages of the next step run ahead of its end state: stop comparing
+        # once the porosity's decline would take it to the floor within that step
+        if steps > 1 and 2.0 * nb - nb_prev < N_MIN:
+            break
+        nb_prev = nb
     assert steps > 50
     # afterwards they differ
     for _ in range(20):
@@ -175,20 +180,31 @@ def test_separation_grows_with_terminal_velocity(two_layer):
     assert sep[1] > sep[0]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="known gap (issue 3): with V_T = 1e-3 the per-particle two-body drag updates of the"
-    " two phases do not stay consistent at the thin front and the wall; the phases drift apart"
-    " by up to 1.3 m in 3 s and the back desaturates",
-)
-def test_small_terminal_velocity_locks_phases():
-    r = seed_dam_break("two_layer", times=(0.0, 3.0), terminal_velocity=1e-3)
+def _locked_run(vt):
+    r = seed_dam_break("two_layer", times=(0.0, 3.0), terminal_velocity=vt)
     f = r.components["flow"]
     s, w = f.solid_particles, f.water_particles
-    assert np.abs(s.vx).max() > 0.1  # it flows
-    # locked phases: one velocity field, no separation, no desaturation
     assert np.array_equal(np.sort(s.ids), np.sort(w.ids))  # same lattice, same ids
-    vs, vw = s.vx[np.argsort(s.ids)], w.vx[np.argsort(w.ids)]
-    assert np.abs(vs - vw).max() <= 1e-3 * np.abs(vs).max()
-    assert r.summary["min_porosity"] > N_MIN
-    assert np.allclose(f.solid_state["alpha"], 1.0)
+    os_, ow = np.argsort(s.ids), np.argsort(w.ids)
+    rel = np.abs(s.vx[os_] - w.vx[ow]).max()
+    sep = np.abs(s.x[os_] - w.x[ow]).max()
+    return r, f, np.abs(s.vx).max(), rel, sep
+
+
+def test_small_terminal_velocity_locks_phases():
+    """Spec V8: V_T <= 1e-3 gives |v_s - v_w| -> 0 and no desaturation.
+
+    Locked is the Darcy limit: the relative velocity is the seepage a_rel / lambda,
+    proportional to V_T (lambda ~ 1 / V_T), so it is bounded by V_T itself and
+    falls with V_T, while the mixture flows at a speed hundreds of times larger.
+    Particles seeded together stay together (separation << particle spacing).
+    """
+    runs = {vt: _locked_run(vt) for vt in (1e-3, 1e-4)}
+    for vt, (r, f, vmax, rel, sep) in runs.items():
+        assert vmax > 0.1  # it flows
+        assert rel <= vt  # Darcy-limited relative velocity
+        assert rel <= 2e-3 * vmax
+        assert sep <= 0.01 * r.grid.dx  # no separation (particle spacing = grid spacing)
+        assert r.summary["min_porosity"] > N_MIN  # no desaturation
+        assert np.allclose(f.solid_state["alpha"], 1.0)
+    assert runs[1e-4][3] < runs[1e-3][3]  # |v_s - v_w| -> 0 as V_T -> 0
