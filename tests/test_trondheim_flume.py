@@ -46,8 +46,8 @@ def test_front_arrives_in_gauge_order(low):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="not reproduced: with V_T = 0.05 (0.5, 2) m/s the flume traps 88 % (84 %, 88 %) of the"
-    " solid on or above the screen, below the 90 % asked and below the low-permeability 91 %",
+    reason="not reproduced: with V_T = 0.05 m/s the flume traps 87.6 % of the solid on or above"
+    " the screen, below the 90 % asked and below the low-permeability 89.6 % (docs/cases.md)",
 )
 def test_high_permeability_traps_the_solid(high, low):
     assert high.summary["trapped_solid_fraction"] >= 0.90
