@@ -44,14 +44,10 @@ def test_front_arrives_in_gauge_order(low):
     assert a["fh-1"] < a["fh-2"] < a["fh-4"]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="not reproduced: with V_T = 0.05 m/s the flume traps 87.6 % of the solid on or above"
-    " the screen, below the 90 % asked and below the low-permeability 89.6 % (docs/cases.md)",
-)
 def test_high_permeability_traps_the_solid(high, low):
     assert high.summary["trapped_solid_fraction"] >= 0.90
-    assert high.summary["trapped_solid_fraction"] >= low.summary["trapped_solid_fraction"]
+    # the more permeable soil desaturates and stops sooner (paper section 3.2, Figure 9)
+    assert high.summary["trapped_solid_fraction"] > low.summary["trapped_solid_fraction"]
 
 
 def test_without_screen_the_mass_runs_farther(no_screen, low):

@@ -14,9 +14,12 @@ or n_min. Choices (each a parameter of :func:`trondheim_flume_model`):
   0.1 m/s (a coarse grate: the soil, not the screen, limits the outflow);
 - release: the 25 L fill the first 0.6 m of the channel (uniform, 0.139 m
   vertical thickness) behind a gate that opens at t = 0;
-- basal friction 26 deg (a rounded gravel-sand mix; with 30 deg the mass stops
-  above the screen and never reaches the 5.0 m gauge, which the paper's
-  Figure 8 shows it does); Manning 0.02 for the water;
+- basal friction 26.5 deg (a rounded gravel-sand mix), calibrated between two
+  of the paper's observations: with 26 deg the high-permeability run traps only
+  88 % of the solid on or above the screen (the paper: "almost the whole
+  material"), with 27 deg the base (low-permeability) run no longer reaches the
+  deposition area (the paper: a 2 cm deposit there) and with 28 deg it never
+  reaches the 5.6 m gauge (Figure 8 shows it does); Manning 0.02 for the water;
 - soil permeability through the terminal velocity of the drag law:
   ``permeability="low"``: V_T = 2e-3 m/s (k ~ 1e-4 m/s, a silty-sandy
   debris; phases nearly locked, slow dewatering, the paper's base case) and
@@ -24,8 +27,12 @@ or n_min. Choices (each a parameter of :func:`trondheim_flume_model`):
   leaves the skeleton in the channel and the mass stops on the screen);
 - E_m = 2e5 Pa (a loose, freshly deposited granular mass; c_v = k E_m /
   (rho_w g) ~ 2e-3 m2/s for "low", so the release keeps its pore pressure
-  down the channel), initial pore pressure ratio r_u0 = 0.65 (a largely
-  liquefied saturated release; the experiment's debris was mixed to a slurry),
+  down the channel), initial pore pressure ratio r_u0 = 1 (a liquefied
+  release: the experiment's debris was mixed to a slurry; with r_u0 = 0.65
+  the undrained unloading of the thinning low-permeability mass, the loading
+  term of the column equation, cancels the excess pressure within the first
+  metres and the base case is *less* mobile than the drained high-permeability
+  one, the opposite of the paper's Figures 7 and 9),
   n_min = 0.35 (the skeleton compacts by 5 % of the volume before
   desaturating), S_r = 0;
 - grid: the synthetic flume DEM at 2.5 cm cells, particles at 2.5 cm.
@@ -91,11 +98,11 @@ def trondheim_flume_model(
     water_volume: float = 0.010,
     solid_density: float = 2750.0,
     water_density: float = 1000.0,
-    basal_friction_angle: float = 26.0,
+    basal_friction_angle: float = 26.5,
     manning_n: float = 0.02,
     terminal_velocity: float | None = None,
     oedometric_modulus: float = 2e5,
-    initial_pore_pressure_ratio: float = 0.65,
+    initial_pore_pressure_ratio: float = 1.0,
     min_porosity: float = 0.35,
     screen_permeability: float = 0.1,
 ):
