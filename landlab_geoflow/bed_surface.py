@@ -129,17 +129,18 @@ class BedSurface:
         u = zeros if u is None else np.ascontiguousarray(u, dtype=np.float64)
         v = zeros if v is None else np.ascontiguousarray(v, dtype=np.float64)
         nx, ny, nz, geff = bed_normal_and_gravity(
-            out[:, 1].copy(), out[:, 2].copy(), out[:, 3].copy(), out[:, 4].copy(),
-            out[:, 5].copy(), u, v, float(gravity),
-        )  # fmt: skip
+            out[1], out[2], out[3], out[4], out[5], u, v, float(gravity)
+        )
+        normal = np.empty((x.size, 3))
+        normal[:, 0], normal[:, 1], normal[:, 2] = nx, ny, nz
         return BedSample(
-            out[:, 0].copy(),
-            out[:, 1].copy(),
-            out[:, 2].copy(),
-            out[:, 3].copy(),
-            out[:, 4].copy(),
-            out[:, 5].copy(),
-            np.column_stack((nx, ny, nz)),
+            out[0],
+            out[1],
+            out[2],
+            out[3],
+            out[4],
+            out[5],
+            normal,
             geff / float(gravity),
             flag,
         )

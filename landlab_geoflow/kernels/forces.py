@@ -27,7 +27,7 @@ from numba import njit, prange
 
 from .closure import densities
 from .neighbours import min_image
-from .sph_kernel import dwdr_cubic
+from .sph_kernel import dwdr_cubic_inv
 
 
 @njit(cache=True, parallel=True, fastmath=True)
@@ -75,10 +75,19 @@ def momentum_sum(start, index, x, y, vx, vy, m, hp, ell, om, p, f, n, sign_n, c,
     nn = x.shape[0]
     ax = np.zeros(nn)
     ay = np.zeros(nn)
+    # per-particle factors of the pair terms (no divisions in the pair loop)
+    ph2 = np.zeros(nn)
+    mh = np.zeros(nn)
+    il = np.empty(nn)
+    for i in prange(nn):
+        il[i] = 1.0 / ell[i]
+        if hp[i] > 0.0:
+            ph2[i] = p[i] / (om[i] * hp[i] * hp[i])
+            mh[i] = m[i] / hp[i]
     for i in prange(nn):
         if hp[i] <= 0.0:
             continue
-        pi_h2 = p[i] / (om[i] * hp[i] * hp[i])
+        pi_h2 = ph2[i]
         sx = 0.0
         sy = 0.0
         gx = 0.0
@@ -94,12 +103,13 @@ def momentum_sum(start, index, x, y, vx, vy, m, hp, ell, om, p, f, n, sign_n, c,
             if r2 <= 0.0 or r2 >= 4.0 * lmax * lmax:
                 continue  # outside both supports (the list has a Verlet skin)
             r = math.sqrt(r2)
+            inv_r = 1.0 / r
             lbar = 0.5 * (ell[i] + ell[j])
-            gi = dwdr_cubic(r, ell[i], dim) / r
-            gj = dwdr_cubic(r, ell[j], dim) / r
-            gb = dwdr_cubic(r, lbar, dim) / r
-            coef = m[j] * (pi_h2 * gi + p[j] / (om[j] * hp[j] * hp[j]) * gj)
-            dn = m[j] / hp[j] * (n[j] - n[i]) * gb
+            gi = dwdr_cubic_inv(r, il[i], dim) * inv_r
+            gj = dwdr_cubic_inv(r, il[j], dim) * inv_r
+            gb = dwdr_cubic_inv(r, 1.0 / lbar, dim) * inv_r
+            coef = m[j] * (pi_h2 * gi + ph2[j] * gj)
+            dn = mh[j] * (n[j] - n[i]) * gb
             visc = 0.0
             if av > 0.0:
                 vdotx = (vx[i] - vx[j]) * dx + (vy[i] - vy[j]) * dy

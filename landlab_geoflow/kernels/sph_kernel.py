@@ -50,3 +50,42 @@ def dwdr_cubic(r, ell, dim):
         t = 2.0 - q
         return -s * 0.75 * t * t
     return 0.0
+
+
+@njit(cache=True, inline="always")
+def dwdr_cubic_inv(r, inv_ell, dim):
+    """:func:`dwdr_cubic` from the inverse smoothing length (no division; hot loops)."""
+    q = r * inv_ell
+    s = (_SIG1 if dim == 1 else _SIG2 * inv_ell) * inv_ell * inv_ell
+    if q < 1.0:
+        return s * (-3.0 * q + 2.25 * q * q)
+    if q < 2.0:
+        t = 2.0 - q
+        return -s * 0.75 * t * t
+    return 0.0
+
+
+@njit(cache=True, inline="always")
+def w_and_rdwdr_cubic(r, inv_ell, dim):
+    """``(W(r, l), r dW/dr)`` together from the inverse smoothing length (hot loops)."""
+    q = r * inv_ell
+    s = (_SIG1 if dim == 1 else _SIG2 * inv_ell) * inv_ell
+    if q < 1.0:
+        return s * (1.0 - 1.5 * q * q + 0.75 * q * q * q), s * q * q * (-3.0 + 2.25 * q)
+    if q < 2.0:
+        t = 2.0 - q
+        return s * 0.25 * t * t * t, -s * 0.75 * t * t * q
+    return 0.0, 0.0
+
+
+@njit(cache=True, inline="always")
+def w_cubic_inv(r, inv_ell, dim):
+    """:func:`w_cubic` from the inverse smoothing length (no division; hot loops)."""
+    q = r * inv_ell
+    s = (_SIG1 if dim == 1 else _SIG2 * inv_ell) * inv_ell
+    if q < 1.0:
+        return s * (1.0 - 1.5 * q * q + 0.75 * q * q * q)
+    if q < 2.0:
+        t = 2.0 - q
+        return s * 0.25 * t * t * t
+    return 0.0

@@ -12,7 +12,7 @@ import numpy as np
 from numba import njit, prange
 
 from .neighbours import min_image
-from .sph_kernel import dwdr_cubic, w_cubic
+from .sph_kernel import w_and_rdwdr_cubic, w_cubic, w_cubic_inv
 
 
 @njit(cache=True, fastmath=True, inline="always")
@@ -21,6 +21,7 @@ def _height_sums(i, start, index, x, y, m, li, px, py, dim, gamma, aghost):
     s = 0.0
     a = 0.0
     lim2 = 4.0 * li * li
+    inv_l = 1.0 / li
     for p in range(start[i], start[i + 1]):
         j = index[p]
         dx = min_image(x[i] - x[j], px)
@@ -28,9 +29,9 @@ def _height_sums(i, start, index, x, y, m, li, px, py, dim, gamma, aghost):
         r2 = dx * dx + dy * dy
         if r2 >= lim2:
             continue
-        r = math.sqrt(r2)
-        s += m[j] * w_cubic(r, li, dim)
-        a -= m[j] * r * dwdr_cubic(r, li, dim)
+        w, rdw = w_and_rdwdr_cubic(math.sqrt(r2), inv_l, dim)
+        s += m[j] * w
+        a -= m[j] * rdw
     s /= gamma[i]
     return s, a + s * aghost[i]
 
@@ -108,13 +109,14 @@ def cross_height(start, index, xt, yt, ellt, xs, ys, ms, ells, px, py, dim):
     for i in prange(n):
         s = 0.0
         lim2 = 4.0 * ellt[i] * ellt[i]
+        inv_l = 1.0 / ellt[i]
         for p in range(start[i], start[i + 1]):
             k = index[p]
             dx = min_image(xt[i] - xs[k], px)
             dy = min_image(yt[i] - ys[k], py)
             r2 = dx * dx + dy * dy
             if r2 < lim2:
-                s += ms[k] * w_cubic(math.sqrt(r2), ellt[i], dim)
+                s += ms[k] * w_cubic_inv(math.sqrt(r2), inv_l, dim)
         out[i] = s
     return out
 
@@ -142,9 +144,14 @@ def shepard(start, index, xt, yt, ellt, xs, ys, ms, hs, ells, values, px, py, di
     q = values.shape[1]
     out = np.zeros((n, q))
     weight = np.zeros(n)
+    area = np.zeros(xs.shape[0])
+    for k in prange(xs.shape[0]):
+        if hs[k] > 0.0:
+            area[k] = ms[k] / hs[k]
     for i in prange(n):
         wsum = 0.0
         lim2 = 4.0 * ellt[i] * ellt[i]
+        inv_l = 1.0 / ellt[i]
         for p in range(start[i], start[i + 1]):
             k = index[p]
             if hs[k] <= 0.0:
@@ -154,7 +161,7 @@ def shepard(start, index, xt, yt, ellt, xs, ys, ms, hs, ells, values, px, py, di
             r2 = dx * dx + dy * dy
             if r2 >= lim2:
                 continue
-            w = ms[k] / hs[k] * w_cubic(math.sqrt(r2), ellt[i], dim)
+            w = area[k] * w_cubic_inv(math.sqrt(r2), inv_l, dim)
             wsum += w
             for c in range(q):
                 out[i, c] += w * values[k, c]

@@ -209,24 +209,24 @@ def sample_bed(px, py, x0, y0, dx, dy, z, zx, zy, zxx, zxy, zyy, closed):
 
     Returns
     -------
-    out : ndarray of float64, shape (n, 6)
-        Columns b, b_x, b_y, b_xx, b_xy, b_yy.
+    out : ndarray of float64, shape (6, n)
+        Rows b, b_x, b_y, b_xx, b_xy, b_yy (each row contiguous).
     flag : ndarray of int8, shape (n,)
         ``FLAG_OK``, ``FLAG_OUTSIDE`` or ``FLAG_CLOSED``.
     """
     n = px.shape[0]
     ny, nx = z.shape
-    out = np.zeros((n, 6))
+    out = np.zeros((6, n))
     flag = np.zeros(n, dtype=np.int8)
     for k in prange(n):
         j, i, w00, w10, w01, w11, f = bilinear_weights(px[k], py[k], x0, y0, dx, dy, ny, nx, closed)
         flag[k] = f
-        out[k, 0] = _interp(z, j, i, w00, w10, w01, w11)
-        out[k, 1] = _interp(zx, j, i, w00, w10, w01, w11)
-        out[k, 2] = _interp(zy, j, i, w00, w10, w01, w11)
-        out[k, 3] = _interp(zxx, j, i, w00, w10, w01, w11)
-        out[k, 4] = _interp(zxy, j, i, w00, w10, w01, w11)
-        out[k, 5] = _interp(zyy, j, i, w00, w10, w01, w11)
+        out[0, k] = _interp(z, j, i, w00, w10, w01, w11)
+        out[1, k] = _interp(zx, j, i, w00, w10, w01, w11)
+        out[2, k] = _interp(zy, j, i, w00, w10, w01, w11)
+        out[3, k] = _interp(zxx, j, i, w00, w10, w01, w11)
+        out[4, k] = _interp(zxy, j, i, w00, w10, w01, w11)
+        out[5, k] = _interp(zyy, j, i, w00, w10, w01, w11)
     return out, flag
 
 
