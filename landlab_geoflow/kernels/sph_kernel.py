@@ -22,34 +22,15 @@ _SIG1 = 2.0 / 3.0
 
 
 @njit(cache=True, inline="always")
-def _sigma(ell, dim):
-    return _SIG1 / ell if dim == 1 else _SIG2 / (ell * ell)
-
-
-@njit(cache=True, inline="always")
 def w_cubic(r, ell, dim):
     """Kernel value W(r, l) (1/m^dim)."""
-    q = r / ell
-    s = _sigma(ell, dim)
-    if q < 1.0:
-        return s * (1.0 - 1.5 * q * q + 0.75 * q * q * q)
-    if q < 2.0:
-        t = 2.0 - q
-        return s * 0.25 * t * t * t
-    return 0.0
+    return w_cubic_inv(r, 1.0 / ell, dim)
 
 
 @njit(cache=True, inline="always")
 def dwdr_cubic(r, ell, dim):
     """Radial derivative dW/dr (1/m^(dim+1)); zero at r = 0."""
-    q = r / ell
-    s = _sigma(ell, dim) / ell
-    if q < 1.0:
-        return s * (-3.0 * q + 2.25 * q * q)
-    if q < 2.0:
-        t = 2.0 - q
-        return -s * 0.75 * t * t
-    return 0.0
+    return dwdr_cubic_inv(r, 1.0 / ell, dim)
 
 
 @njit(cache=True, inline="always")
@@ -68,14 +49,7 @@ def dwdr_cubic_inv(r, inv_ell, dim):
 @njit(cache=True, inline="always")
 def w_and_rdwdr_cubic(r, inv_ell, dim):
     """``(W(r, l), r dW/dr)`` together from the inverse smoothing length (hot loops)."""
-    q = r * inv_ell
-    s = (_SIG1 if dim == 1 else _SIG2 * inv_ell) * inv_ell
-    if q < 1.0:
-        return s * (1.0 - 1.5 * q * q + 0.75 * q * q * q), s * q * q * (-3.0 + 2.25 * q)
-    if q < 2.0:
-        t = 2.0 - q
-        return s * 0.25 * t * t * t, -s * 0.75 * t * t * q
-    return 0.0, 0.0
+    return w_cubic_inv(r, inv_ell, dim), r * dwdr_cubic_inv(r, inv_ell, dim)
 
 
 @njit(cache=True, inline="always")
