@@ -52,8 +52,9 @@ def test_ucl_gauge_mean_absolute_error(ucl_run, capsys):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="known gap: simulated fronts arrive ~1 s late (no wall"
-                   " ghost particles; see docs/flow.md)")  # fmt: skip
+@pytest.mark.xfail(strict=True, reason="simulated fronts 0.6-0.9 s after the measured ones, the"
+                   " same at dx 0.05 and 0.1 m; the measured arrivals precede even the 1-D Stoker"
+                   " bore (docs/flow.md)")  # fmt: skip
 def test_ucl_arrival_times(ucl_run):
     ts, hs, tm, meas = ucl_run
     for k, name in enumerate(NAMES):
