@@ -1528,9 +1528,14 @@ def _colocated_partners(solid, water):
     out = np.full(solid.size, -1, dtype=np.int64)
     if solid.size == 0 or water.size == 0:
         return out
-    kw = {xy: k for k, xy in enumerate(zip(water.x.tolist(), water.y.tolist(), strict=True))}
-    for k, key in enumerate(zip(solid.x.tolist(), solid.y.tolist(), strict=True)):
-        out[k] = kw.get(key, -1)
+    # points as complex numbers: numpy sorts and searches them lexicographically
+    kw = water.x + 1j * water.y
+    order = np.argsort(kw, kind="stable")
+    sorted_w = kw[order]
+    ks = solid.x + 1j * solid.y
+    pos = np.minimum(np.searchsorted(sorted_w, ks), water.size - 1)
+    hit = sorted_w[pos] == ks
+    out[hit] = order[pos[hit]]
     return out
 
 
