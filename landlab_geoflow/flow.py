@@ -1248,6 +1248,7 @@ class SPHTwoPhaseFlow(Component):
             # a co-located particle of the other phase carries that phase's value at
             # the point: blend it in, so that partners solve the same local problem
             i, j, phi = self._partner_weights(ds["ell"], dw["ell"])
+            n_s, n_w = ds["n"].copy(), dw["n"].copy()
             if i.size:
                 p1, q1 = phi[:, None], 1.0 - phi[:, None]
                 w_at_s[i] = p1 * own_w[j] + q1 * w_at_s[i]
@@ -1255,8 +1256,7 @@ class SPHTwoPhaseFlow(Component):
                 f_at_w[j] = phi * f_s[i] + (1.0 - phi) * f_at_w[j]
                 hw_at[i] = phi * dw["hp"][j] + (1.0 - phi) * hw_at[i]
                 hs_at[j] = phi * ds["hp"][i] + (1.0 - phi) * hs_at[j]
-            n_s, n_w = ds["n"].copy(), dw["n"].copy()
-            if i.size:  # partners: the mean of the two closures' porosities
+                # and for the drag, both take the mean of the two closures' porosities
                 n_s[i] = (1.0 - 0.5 * phi) * ds["n"][i] + 0.5 * phi * dw["n"][j]
                 n_w[j] = (1.0 - 0.5 * phi) * dw["n"][j] + 0.5 * phi * ds["n"][i]
         else:
