@@ -342,6 +342,9 @@ class SPHTwoPhaseFlow(Component):
         self._ell_floor = 0.25 * self._ell0
         self._sid = np.arange(solid.size, dtype=np.int64)
         self._wid = np.arange(water.size, dtype=np.int64)
+        # by particle id: smoothing lengths that grew fast get the wider list bound
+        self._wide_s = np.zeros(solid.size, dtype=bool)
+        self._wide_w = np.zeros(water.size, dtype=bool)
         self._partner = _colocated_partners(solid, water)
         self._dp_b = np.zeros(solid.size)
         self._dp_mean = np.zeros(solid.size)
@@ -349,6 +352,7 @@ class SPHTwoPhaseFlow(Component):
         self._out_s = 0.0
         self._out_w = 0.0
         self._n_steps = 0
+        self._list_builds = 0
         self._particle_steps = 0
         self._cache = None
         self._stale = False  # forces to re-evaluate (pore pressure or velocity were set)
@@ -653,13 +657,23 @@ class SPHTwoPhaseFlow(Component):
         return dt
 
     # ------------------------------------------------------------- internals
-    def _pairs(self, tx, ty, tell, sx, sy, sell, rscale):
-        """Pair list (targets -> sources) with cells sized for the typical smoothing length."""
+    def _pairs(self, tx, ty, tell, sx, sy, sell, rscale, tdel=None, sdel=None):
+        """Pair list (targets -> sources) with cells sized for the typical smoothing length.
+
+        Pairs within ``rscale * max(l_i, l_j) + d_i + d_j`` (``d``: displacement
+        allowances, default none).
+        """
+        tdel = np.zeros(tx.size) if tdel is None else tdel
+        sdel = np.zeros(sx.size) if sdel is None else sdel
         ells = sell if sell.size else tell
-        # cells of the largest support unless a few particles (thin fronts) have much
+        dels = sdel if sell.size else tdel
+
+        def typical(a):  # the largest value unless a few particles are far above the rest
+            return min(float(a.max()), 2.0 * float(np.percentile(a, 90.0))) if a.size else 0.0
+
+        # cells of the largest reach unless a few particles (thin fronts) have much
         # longer smoothing lengths: those then scan more rings of cells
-        ref = min(float(ells.max()), 2.0 * float(np.percentile(ells, 90.0))) if ells.size else 0.0
-        rad = 0.5 * rscale * max(ref, 1e-12)  # half-support cells: fewer candidates
+        rad = 0.5 * max(rscale * typical(ells) + 2.0 * typical(dels), 1e-12)  # half-reach cells
         # never more than a few cells per particle (bounding boxes can be large)
         if not (self._perx and self._kper[1] > 0.0):
             allx = (tx.min(), tx.max(), sx.min(), sx.max()) if sx.size and tx.size else (0, 0)
@@ -705,6 +719,8 @@ class SPHTwoPhaseFlow(Component):
                 self._kper[0],
                 self._kper[1],
                 rscale,
+                tdel,
+                sdel,
             )
 
     def _ky(self, y):
@@ -743,12 +759,15 @@ class SPHTwoPhaseFlow(Component):
             sf=np.sqrt(1.0 + bx * bx + by * by),
         )
 
-    def _length_bounds(self, ell_prev):
+    def _length_bounds(self, ell_prev, skin):
         """Bounds of the next smoothing length (the pair lists are built for the upper one)."""
-        skin = 1.2
-        lo = np.maximum(ell_prev / skin, self._ell_floor)
+        lo = np.maximum(ell_prev / self._ELL_SKIN_MAX, self._ell_floor)
         hi = np.maximum(np.minimum(ell_prev * skin, self._ell_cap), lo)
         return lo, hi
+
+    def _grown_past(self, ell, hi):
+        """Particles whose smoothing length stopped at a list bound below the cap."""
+        return (ell >= hi * (1.0 - 1e-12)) & (hi < self._ell_cap)
 
     def _heights(self, p, x, y, h_prev, lo, hi, pairs, gamma, aghost):
         with self._tick("summation"):
@@ -788,10 +807,11 @@ class SPHTwoPhaseFlow(Component):
         e = np.zeros(0)
         per = self._kper
         kys, kyw = self._ky(ys), self._ky(yw)
+        vel, hts = (vsx, vsy, vwx, vwy), (hs0, hw0)
         if lists is not None and not self._lists_valid(lists, xs, kys, xw, kyw):
             lists = None
         if lists is None:
-            lists = self._build_lists(xs, kys, ells0, xw, kyw, ellw0)
+            lists = self._build_lists(xs, kys, ells0, xw, kyw, ellw0, vel, hts)
         ss, ww, sw, ws = lists["ss"], lists["ww"], lists["sw"], lists["ws"]
         los, his, low, hiw = lists["los"], lists["his"], lists["low"], lists["hiw"]
         gam_s, gam_w = np.ones(s.size), np.ones(w.size)
@@ -830,12 +850,33 @@ class SPHTwoPhaseFlow(Component):
             hs, ells, oms = (hs0, ells0, fixed[0]) if s.size else (e, e, e)
             hw, ellw, omw = (hw0, ellw0, fixed[1]) if w.size else (e, e, e)
         else:
-            hs, ells, oms = (
-                self._heights(s, xs, kys, hs0, los, his, ss, gam_s, ag_s) if s.size else (e, e, e)
-            )
-            hw, ellw, omw = (
-                self._heights(w, xw, kyw, hw0, low, hiw, ww, gam_w, ag_w) if w.size else (e, e, e)
-            )
+            for attempt in range(2):
+                hs, ells, oms = (
+                    self._heights(s, xs, kys, hs0, los, his, ss, gam_s, ag_s)
+                    if s.size
+                    else (e, e, e)
+                )
+                hw, ellw, omw = (
+                    self._heights(w, xw, kyw, hw0, low, hiw, ww, gam_w, ag_w)
+                    if w.size
+                    else (e, e, e)
+                )
+                mx = self._ELL_SKIN_MAX
+                grow_s = self._grown_past(ells, his) & (lists["skins"][0] < mx)
+                grow_w = self._grown_past(ellw, hiw) & (lists["skins"][1] < mx)
+                if attempt or not (grow_s.any() or grow_w.any()):
+                    break
+                # a length reached the lists' bound: lists for the step's bound, here;
+                # these particles keep the wider bound for a while
+                self._wide_s[self._sid[grow_s]] = True
+                self._wide_w[self._wid[grow_w]] = True
+                skins = (np.where(grow_s, mx, lists["skins"][0]),
+                         np.where(grow_w, mx, lists["skins"][1]))  # fmt: skip
+                lists = self._build_lists(
+                    xs, kys, lists["ell0"][0], xw, kyw, lists["ell0"][1], vel, hts, skins
+                )
+                ss, ww, sw, ws = lists["ss"], lists["ww"], lists["sw"], lists["ws"]
+                los, his, low, hiw = lists["los"], lists["his"], lists["low"], lists["hiw"]
         if s.size and w.size:
             with self._tick("summation"):
                 hw_at_s = cross_height(
@@ -954,32 +995,67 @@ class SPHTwoPhaseFlow(Component):
         data["lists"] = lists
         return data
 
-    _SKIN = 1.3  # Verlet skin: pair radius 2 * 1.3 * max(l_upper)
+    # Verlet lists of a step: a smoothing length may grow to _ELL_SKIN times its
+    # value l0 at the list build (if it reaches that, the lists are rebuilt for
+    # _ELL_SKIN_MAX, the step's bound of the Newton iteration), and a particle may
+    # move by its allowance d = _MOVE_SAFETY |v| dt_cfl + _MOVE_FLOOR l_initial (more:
+    # the lists are rebuilt); pairs are kept within 2 max(l_i, l_j) + d_i + d_j of
+    # the upper lengths, which covers every pair that can come within 2 max(l_i, l_j)
+    # during the step
+    _ELL_SKIN = 1.1
+    _ELL_SKIN_MAX = 1.2
+    _MOVE_SAFETY = 1.25
+    _MOVE_FLOOR = 0.05
 
-    def _build_lists(self, xs, kys, ells0, xw, kyw, ellw0):
-        """Pair lists for a whole step, with the smoothing-length bounds they assume."""
+    def _step_bound(self, states):
+        """The next step's CFL estimate from the phases' own heights (s)."""
+        dt = self._max_dt
+        for ell, vx, vy, h in states:
+            if ell.size:
+                wave = np.sqrt(self._g * np.maximum(h, 0.0))
+                dt = min(dt, float(self._cfl * np.min(ell / (wave + np.hypot(vx, vy) + 1e-12))))
+        return dt
+
+    def _build_lists(self, xs, kys, ells0, xw, kyw, ellw0, vel, heights, skins=None):
+        """Pair lists for a whole step, with the smoothing-length bounds they assume.
+
+        ``vel`` = (vsx, vsy, vwx, vwy) and ``heights`` = (hs, hw) size the
+        displacement allowances; ``skins`` (per particle, default ``_ELL_SKIN``)
+        the growth of the smoothing lengths.
+        """
         s, w = self._s, self._w
-        los, his = self._length_bounds(ells0)
-        low, hiw = self._length_bounds(ellw0)
-        r = 2.0 * self._SKIN
-        ss = self._pairs(xs, kys, his, xs, kys, his, r) if s.size else None
-        ww = self._pairs(xw, kyw, hiw, xw, kyw, hiw, r) if w.size else None
+        if skins is None:
+            mx, sk = self._ELL_SKIN_MAX, self._ELL_SKIN
+            skins = (
+                np.where(self._wide_s[self._sid], mx, sk) if s.size else np.zeros(0),
+                np.where(self._wide_w[self._wid], mx, sk) if w.size else np.zeros(0),
+            )
+        los, his = self._length_bounds(ells0, skins[0])
+        low, hiw = self._length_bounds(ellw0, skins[1])
+        dt = self._step_bound(
+            ((ells0, vel[0], vel[1], heights[0]), (ellw0, vel[2], vel[3], heights[1]))
+        )
+        floor = self._MOVE_FLOOR * self._ell0
+        ds = self._MOVE_SAFETY * dt * np.hypot(vel[0], vel[1]) + floor
+        dw = self._MOVE_SAFETY * dt * np.hypot(vel[2], vel[3]) + floor
+        ss = self._pairs(xs, kys, his, xs, kys, his, 2.0, ds, ds) if s.size else None
+        ww = self._pairs(xw, kyw, hiw, xw, kyw, hiw, 2.0, dw, dw) if w.size else None
         sw = ws = None
         if s.size and w.size:
-            sw = self._pairs(xs, kys, his, xw, kyw, hiw, r)
+            sw = self._pairs(xs, kys, his, xw, kyw, hiw, 2.0, ds, dw)
             with self._tick("neighbours"):
                 ws = transpose_pairs(sw[0], sw[1], w.size)
-        return dict(ss=ss, ww=ww, sw=sw, ws=ws, los=los, his=his, low=low, hiw=hiw,
-                    xs=xs.copy(), ys=kys.copy(), xw=xw.copy(), yw=kyw.copy())  # fmt: skip
+        self._list_builds += 1
+        return dict(ss=ss, ww=ww, sw=sw, ws=ws, los=los, his=his, low=low, hiw=hiw, ds=ds,
+                    dw=dw, xs=xs.copy(), ys=kys.copy(), xw=xw.copy(), yw=kyw.copy(),
+                    ell0=(ells0, ellw0), skins=skins)  # fmt: skip
 
     def _lists_valid(self, lists, xs, kys, xw, kyw):
-        """Every particle within (skin - 1) of its upper smoothing length of where it was."""
-        lim = self._SKIN - 1.0
-        for x, y, x0, y0, hi in ((xs, kys, lists["xs"], lists["ys"], lists["his"]),
-                                 (xw, kyw, lists["xw"], lists["yw"], lists["hiw"])):  # fmt: skip
+        """Every particle within its displacement allowance of where the lists were built."""
+        for x, y, x0, y0, d0 in ((xs, kys, lists["xs"], lists["ys"], lists["ds"]),
+                                 (xw, kyw, lists["xw"], lists["yw"], lists["dw"])):  # fmt: skip
             if x.size and x.shape == x0.shape:
-                d = np.hypot(x - x0, y - y0)
-                if np.any(d > lim * hi):
+                if np.any(np.hypot(x - x0, y - y0) > d0):
                     return False
             elif x.size != x0.size:
                 return False
@@ -1118,6 +1194,8 @@ class SPHTwoPhaseFlow(Component):
         self._apply_boundaries("w", x0[2], x0[3], xw_new, yw_new, vw1)
         if self._n_steps % self._SORT_EVERY == 0:
             self._sort_particles()
+            self._wide_s[:] = False
+            self._wide_w[:] = False
         self._update_cache()
 
     _SORT_EVERY = 50  # steps between spatial re-orderings of the particle arrays

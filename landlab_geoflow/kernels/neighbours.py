@@ -3,9 +3,10 @@
 Particles are binned into square cells of side at least the search radius; a
 pair list in compressed-row form (``start``, ``index``) is then built in two
 parallel passes (count, fill). Each row lists, in a fixed order, every particle
-``j`` of the *source* set within ``radius_scale * max(ell_i, ell_j)`` of target
-particle ``i`` (the cubic spline's support, with a skin), so results never
-depend on the number of threads.
+``j`` of the *source* set within ``radius_scale * max(ell_i, ell_j) + d_i + d_j``
+of target particle ``i`` (the cubic spline's support, plus per-particle
+displacement allowances ``d`` that keep the list valid while particles move), so
+results never depend on the number of threads.
 
 Periodic (looped) directions use the minimum-image convention: a domain length
 ``period_x > 0`` wraps x; 0 means not periodic.
@@ -76,17 +77,18 @@ def _cell_range(c, nc, periodic, rings):
 
 
 @njit(cache=True)
-def _reach(cellmax, cell, ncx, ncy, perx, pery, radius_scale):
+def _reach(cellmax, cell, ncx, ncy, perx, pery, extra):
     """Rings each cell must scan to see every source whose support reaches into it.
 
-    A source cell whose largest smoothing length l needs R = ceil(radius_scale l /
-    cell) rings lifts the requirement of every cell within R rings of it to R.
+    A source cell whose largest reach R_c (``radius_scale l + d`` of its sources)
+    needs R = ceil((R_c + extra) / cell) rings lifts the requirement of every cell
+    within R rings of it to R (``extra``: the largest target allowance).
     """
     need = np.ones(ncx * ncy, dtype=np.int64)
     for cy in range(ncy):
         for cx in range(ncx):
             lc = cellmax[cy * ncx + cx]
-            r = int(math.ceil(radius_scale * lc / cell)) if lc > 0.0 else 1
+            r = int(math.ceil((lc + extra) / cell)) if lc > 0.0 else 1
             if r <= 1:
                 continue
             ax0, ax1 = _cell_range(cx, ncx, perx, r)
@@ -103,7 +105,7 @@ def _reach(cellmax, cell, ncx, ncy, perx, pery, radius_scale):
 
 @njit(cache=True, parallel=True)
 def build_pairs(
-    tx, ty, tell, sx, sy, sell, xmin, ymin, cellx, celly, ncx, ncy, px, py, radius_scale
+    tx, ty, tell, sx, sy, sell, xmin, ymin, cellx, celly, ncx, ncy, px, py, radius_scale, tdel, sdel
 ):
     """Pair list from target particles (tx, ty, tell) to source particles.
 
@@ -123,7 +125,9 @@ def build_pairs(
     px, py : float
         Periods (0 = not periodic).
     radius_scale : float
-        Pairs are kept where ``r < radius_scale * max(ell_i, ell_j)``.
+        Pairs are kept where ``r < radius_scale * max(ell_i, ell_j) + d_i + d_j``.
+    tdel, sdel : ndarray
+        Displacement allowances ``d`` of targets and sources (zeros: none).
 
     Returns
     -------
@@ -133,10 +137,13 @@ def build_pairs(
         is ``index[start[i]:start[i+1]]``, in cell order.
     """
     nt = tx.shape[0]
-    start_c, order, cellmax = _bin(sx, sy, sell, xmin, ymin, cellx, celly, ncx, ncy, px, py)
+    sreach = radius_scale * sell + sdel
+    start_c, order, cellmax = _bin(sx, sy, sreach, xmin, ymin, cellx, celly, ncx, ncy, px, py)
     counts = np.zeros(nt + 1, dtype=np.int64)
     cell = min(cellx, celly)
-    need = _reach(cellmax, cell, ncx, ncy, px > 0.0, py > 0.0, radius_scale)
+    tmax = tdel.max() if nt else 0.0
+    smax = sdel.max() if sdel.shape[0] else 0.0
+    need = _reach(cellmax, cell, ncx, ncy, px > 0.0, py > 0.0, tmax)
     for i in prange(nt):
         counts[i + 1] = _scan(
             i,
@@ -155,6 +162,9 @@ def build_pairs(
             px,
             py,
             radius_scale,
+            tdel,
+            sdel,
+            smax,
             start_c,
             order,
             need,
@@ -184,6 +194,9 @@ def build_pairs(
             px,
             py,
             radius_scale,
+            tdel,
+            sdel,
+            smax,
             start_c,
             order,
             need,
@@ -213,6 +226,9 @@ def _scan(
     px,
     py,
     radius_scale,
+    tdel,
+    sdel,
+    smax,
     start_c,
     order,
     need,
@@ -221,10 +237,10 @@ def _scan(
     write,
     offset,
 ):
-    xi, yi, li = tx[i], ty[i], tell[i]
+    xi, yi, li, di = tx[i], ty[i], tell[i], tdel[i]
     cx, cy = _cell_of(xi, yi, xmin, ymin, cellx, celly, ncx, ncy, px, py)
     perx, pery = px > 0.0, py > 0.0
-    rings = max(int(math.ceil(radius_scale * li / cell)), need[cy * ncx + cx], 1)
+    rings = max(int(math.ceil((radius_scale * li + di + smax) / cell)), need[cy * ncx + cx], 1)
     ax0, ax1 = _cell_range(cx, ncx, perx, rings)
     ay0, ay1 = _cell_range(cy, ncy, pery, rings)
     k = 0
@@ -237,7 +253,7 @@ def _scan(
                 j = order[m]
                 dx = min_image(xi - sx[j], px)
                 dy = min_image(yi - sy[j], py)
-                lim = radius_scale * max(li, sell[j])
+                lim = radius_scale * max(li, sell[j]) + di + sdel[j]
                 if dx * dx + dy * dy < lim * lim:
                     if write:
                         out[offset + k] = j
@@ -249,7 +265,7 @@ def _scan(
 def transpose_pairs(start, index, n_source):
     """Transpose a pair list (targets -> sources) into (sources -> targets).
 
-    Valid for symmetric criteria such as ``r < radius_scale * max(l_i, l_j)``.
+    Valid for symmetric criteria such as ``r < radius_scale * max(l_i, l_j) + d_i + d_j``.
     Rows of the result list their targets in increasing index order.
     """
     nt = start.shape[0] - 1

@@ -35,31 +35,37 @@ def dwdr_cubic(r, ell, dim):
 
 @njit(cache=True, inline="always")
 def dwdr_cubic_inv(r, inv_ell, dim):
-    """:func:`dwdr_cubic` from the inverse smoothing length (no division; hot loops)."""
+    """:func:`dwdr_cubic` from the inverse smoothing length (no division; hot loops).
+
+    Branch-free: with ``t = max(2 - q, 0)`` and ``u = max(1 - q, 0)``,
+    ``dW/dr = sigma/l (3 u^2 - 0.75 t^2)`` on the whole support and 0 beyond.
+    """
     q = r * inv_ell
     s = (_SIG1 if dim == 1 else _SIG2 * inv_ell) * inv_ell * inv_ell
-    if q < 1.0:
-        return s * (-3.0 * q + 2.25 * q * q)
-    if q < 2.0:
-        t = 2.0 - q
-        return -s * 0.75 * t * t
-    return 0.0
+    t = max(2.0 - q, 0.0)
+    u = max(1.0 - q, 0.0)
+    return s * (3.0 * u * u - 0.75 * t * t)
 
 
 @njit(cache=True, inline="always")
 def w_and_rdwdr_cubic(r, inv_ell, dim):
     """``(W(r, l), r dW/dr)`` together from the inverse smoothing length (hot loops)."""
-    return w_cubic_inv(r, inv_ell, dim), r * dwdr_cubic_inv(r, inv_ell, dim)
+    q = r * inv_ell
+    s = (_SIG1 if dim == 1 else _SIG2 * inv_ell) * inv_ell
+    t = max(2.0 - q, 0.0)
+    u = max(1.0 - q, 0.0)
+    return s * (0.25 * t * t * t - u * u * u), s * q * (3.0 * u * u - 0.75 * t * t)
 
 
 @njit(cache=True, inline="always")
 def w_cubic_inv(r, inv_ell, dim):
-    """:func:`w_cubic` from the inverse smoothing length (no division; hot loops)."""
+    """:func:`w_cubic` from the inverse smoothing length (no division; hot loops).
+
+    Branch-free: ``W = sigma (t^3 / 4 - u^3)`` with ``t``, ``u`` as in
+    :func:`dwdr_cubic_inv`.
+    """
     q = r * inv_ell
     s = (_SIG1 if dim == 1 else _SIG2 * inv_ell) * inv_ell
-    if q < 1.0:
-        return s * (1.0 - 1.5 * q * q + 0.75 * q * q * q)
-    if q < 2.0:
-        t = 2.0 - q
-        return s * 0.25 * t * t * t
-    return 0.0
+    t = max(2.0 - q, 0.0)
+    u = max(1.0 - q, 0.0)
+    return s * (0.25 * t * t * t - u * u * u)
