@@ -42,16 +42,20 @@ def _cell_of(xv, yv, xmin, ymin, cellx, celly, ncx, ncy, px, py):
 
 
 @njit(cache=True)
-def _bin(x, y, ell, xmin, ymin, cellx, celly, ncx, ncy, px, py):
+def _bin(x, y, ell, d, xmin, ymin, cellx, celly, ncx, ncy, px, py):
+    """Sources by cell; per cell the largest ``ell`` (reach) and ``d`` (allowance)."""
     n = x.shape[0]
     cell_of = np.empty(n, dtype=np.int64)
     cellmax = np.zeros(ncx * ncy)
+    celld = np.zeros(ncx * ncy)
     for k in range(n):
         cx, cy = _cell_of(x[k], y[k], xmin, ymin, cellx, celly, ncx, ncy, px, py)
         c = cy * ncx + cx
         cell_of[k] = c
         if ell[k] > cellmax[c]:
             cellmax[c] = ell[k]
+        if d[k] > celld[c]:
+            celld[c] = d[k]
     count = np.zeros(ncx * ncy + 1, dtype=np.int64)
     for k in range(n):
         count[cell_of[k] + 1] += 1
@@ -63,7 +67,17 @@ def _bin(x, y, ell, xmin, ymin, cellx, celly, ncx, ncy, px, py):
         c = cell_of[k]
         order[fill[c]] = k
         fill[c] += 1
-    return count, order, cellmax
+    return count, order, cellmax, celld
+
+
+@njit(cache=True, inline="always")
+def _cell_gap(a, c, nc, periodic):
+    """Whole cells between cell index a and the target's cell c along one axis."""
+    d = abs(a - c)
+    if periodic:
+        d %= nc
+        d = min(d, nc - d)
+    return max(d - 1, 0)
 
 
 @njit(cache=True)
@@ -103,6 +117,9 @@ def _reach(cellmax, cell, ncx, ncy, perx, pery, extra):
     return need
 
 
+_ROW_CAP = 48  # pairs per target kept in the scratch buffer of the single scan
+
+
 @njit(cache=True, parallel=True)
 def build_pairs(
     tx, ty, tell, sx, sy, sell, xmin, ymin, cellx, celly, ncx, ncy, px, py, radius_scale, tdel, sdel
@@ -138,73 +155,40 @@ def build_pairs(
     """
     nt = tx.shape[0]
     sreach = radius_scale * sell + sdel
-    start_c, order, cellmax = _bin(sx, sy, sreach, xmin, ymin, cellx, celly, ncx, ncy, px, py)
+    start_c, order, cellmax, celld = _bin(
+        sx, sy, sreach, sdel, xmin, ymin, cellx, celly, ncx, ncy, px, py
+    )
     counts = np.zeros(nt + 1, dtype=np.int64)
     cell = min(cellx, celly)
     tmax = tdel.max() if nt else 0.0
     smax = sdel.max() if sdel.shape[0] else 0.0
     need = _reach(cellmax, cell, ncx, ncy, px > 0.0, py > 0.0, tmax)
+    # one scan per target: rows of up to _ROW_CAP pairs go to a scratch buffer and are
+    # copied; only longer rows (thin fronts with long smoothing lengths) are scanned twice
+    cap = _ROW_CAP
+    scratch = np.empty(nt * cap, dtype=np.int32)
     for i in prange(nt):
         counts[i + 1] = _scan(
-            i,
-            tx,
-            ty,
-            tell,
-            sx,
-            sy,
-            sell,
-            xmin,
-            ymin,
-            cellx,
-            celly,
-            ncx,
-            ncy,
-            px,
-            py,
-            radius_scale,
-            tdel,
-            sdel,
-            smax,
-            start_c,
-            order,
-            need,
-            cell,
-            counts,
-            False,
-            0,
-        )
+            i, tx, ty, tell, sx, sy, sell, xmin, ymin, cellx, celly, ncx, ncy, px, py,
+            radius_scale, tdel, sdel, smax, cellmax, celld, start_c, order, need, cell,
+            scratch, i * cap, cap,
+        )  # fmt: skip
     for i in range(nt):
         counts[i + 1] += counts[i]
     index = np.empty(counts[nt], dtype=np.int32)
     for i in prange(nt):
-        _scan(
-            i,
-            tx,
-            ty,
-            tell,
-            sx,
-            sy,
-            sell,
-            xmin,
-            ymin,
-            cellx,
-            celly,
-            ncx,
-            ncy,
-            px,
-            py,
-            radius_scale,
-            tdel,
-            sdel,
-            smax,
-            start_c,
-            order,
-            need,
-            cell,
-            index,
-            True,
-            counts[i],
-        )
+        k = counts[i + 1] - counts[i]
+        if k <= cap:
+            o = counts[i]
+            b = i * cap
+            for q in range(k):
+                index[o + q] = scratch[b + q]
+        else:
+            _scan(
+                i, tx, ty, tell, sx, sy, sell, xmin, ymin, cellx, celly, ncx, ncy, px, py,
+                radius_scale, tdel, sdel, smax, cellmax, celld, start_c, order, need, cell,
+                index, counts[i], k,
+            )  # fmt: skip
     return counts, index
 
 
@@ -229,13 +213,15 @@ def _scan(
     tdel,
     sdel,
     smax,
+    creach,
+    celld,
     start_c,
     order,
     need,
     cell,
     out,
-    write,
     offset,
+    cap,
 ):
     xi, yi, li, di = tx[i], ty[i], tell[i], tdel[i]
     cx, cy = _cell_of(xi, yi, xmin, ymin, cellx, celly, ncx, ncy, px, py)
@@ -244,18 +230,25 @@ def _scan(
     ax0, ax1 = _cell_range(cx, ncx, perx, rings)
     ay0, ay1 = _cell_range(cy, ncy, pery, rings)
     k = 0
+    reach_i = radius_scale * li
     for ay in range(ay0, ay1):
         cyy = ay % ncy if pery else ay
+        gy = _cell_gap(ay, cy, ncy, pery) * celly  # lower bound of the distance to the cell
         for ax in range(ax0, ax1):
             cxx = ax % ncx if perx else ax
             c = cyy * ncx + cxx
+            gx = _cell_gap(ax, cx, ncx, perx) * cellx
+            # no source of this cell can pair: max(2 l_i, 2 l_j) + d_i + d_j bounded per cell
+            bound = max(reach_i + celld[c], creach[c]) + di
+            if gx * gx + gy * gy >= bound * bound:
+                continue
             for m in range(start_c[c], start_c[c + 1]):
                 j = order[m]
                 dx = min_image(xi - sx[j], px)
                 dy = min_image(yi - sy[j], py)
                 lim = radius_scale * max(li, sell[j]) + di + sdel[j]
                 if dx * dx + dy * dy < lim * lim:
-                    if write:
+                    if k < cap:
                         out[offset + k] = j
                     k += 1
     return k

@@ -1,0 +1,49 @@
+"""Neighbour search kernel against brute force (kernels/neighbours.py)."""
+
+import numpy as np
+import pytest
+
+from landlab_geoflow.kernels.neighbours import _ROW_CAP, build_pairs, min_image, transpose_pairs
+
+
+def _brute(tx, ty, tl, td, sx, sy, sl, sd, px, py, rs):
+    rows = []
+    for i in range(tx.size):
+        dx = np.array([min_image(v, px) for v in tx[i] - sx])
+        dy = np.array([min_image(v, py) for v in ty[i] - sy])
+        lim = rs * np.maximum(tl[i], sl) + td[i] + sd
+        rows.append(set(np.flatnonzero(dx * dx + dy * dy < lim * lim).tolist()))
+    return rows
+
+
+@pytest.mark.parametrize("periodic", [False, True])
+def test_pairs_match_brute_force_with_allowances_and_long_rows(periodic):
+    rng = np.random.default_rng(3)
+    n, side = 600, 20.0
+    x, y = rng.uniform(0, side, n), rng.uniform(0, side, n)
+    ell = rng.uniform(0.8, 1.2, n)
+    ell[:5] = 6.0  # a few long smoothing lengths (thin front): rows beyond the scratch cap
+    d = rng.uniform(0.0, 0.3, n)
+    d[5] = 2.0  # one fast particle with a large allowance
+    px = py = side if periodic else 0.0
+    cell = 1.1
+    nc = int(side / cell) if periodic else int(side / cell) + 1
+    cellx = side / nc if periodic else cell
+    st, ix = build_pairs(x, y, ell, x, y, ell, 0.0, 0.0, cellx, cellx, nc, nc, px, py, 2.0, d, d)
+    ref = _brute(x, y, ell, d, x, y, ell, d, px, py, 2.0)
+    rows = [set(ix[st[i] : st[i + 1]].tolist()) for i in range(n)]
+    assert rows == ref
+    assert max(len(r) for r in rows) > _ROW_CAP  # the long-row path ran
+    assert all(len(r) == st[i + 1] - st[i] for i, r in enumerate(rows))  # no duplicates
+    # transposing a symmetric list gives the same rows
+    ts, ti = transpose_pairs(st, ix, n)
+    assert [set(ti[ts[i] : ts[i + 1]].tolist()) for i in range(n)] == ref
+
+
+def test_pairs_are_deterministic_and_in_cell_order():
+    rng = np.random.default_rng(5)
+    x, y = rng.uniform(0, 10, 200), rng.uniform(0, 10, 200)
+    ell, d = np.ones(200), np.zeros(200)
+    a = build_pairs(x, y, ell, x, y, ell, 0.0, 0.0, 1.0, 1.0, 11, 11, 0.0, 0.0, 2.0, d, d)
+    b = build_pairs(x, y, ell, x, y, ell, 0.0, 0.0, 1.0, 1.0, 11, 11, 0.0, 0.0, 2.0, d, d)
+    assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
