@@ -669,7 +669,7 @@ class SPHTwoPhaseFlow(Component):
         dels = sdel if sell.size else tdel
 
         def typical(a):  # the largest value unless a few particles are far above the rest
-            return min(float(a.max()), 2.0 * float(np.percentile(a, 90.0))) if a.size else 0.0
+            return min(float(a.max()), 2.0 * float(a.mean())) if a.size else 0.0
 
         # cells of the largest reach unless a few particles (thin fronts) have much
         # longer smoothing lengths: those then scan more rings of cells
