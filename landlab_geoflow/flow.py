@@ -352,7 +352,6 @@ class SPHTwoPhaseFlow(Component):
         self._out_s = 0.0
         self._out_w = 0.0
         self._n_steps = 0
-        self._list_builds = 0
         self._particle_steps = 0
         self._cache = None
         self._stale = False  # forces to re-evaluate (pore pressure or velocity were set)
@@ -1045,7 +1044,6 @@ class SPHTwoPhaseFlow(Component):
             sw = self._pairs(xs, kys, his, xw, kyw, hiw, 2.0, ds, dw)
             with self._tick("neighbours"):
                 ws = transpose_pairs(sw[0], sw[1], w.size)
-        self._list_builds += 1
         return dict(ss=ss, ww=ww, sw=sw, ws=ws, los=los, his=his, low=low, hiw=hiw, ds=ds,
                     dw=dw, xs=xs.copy(), ys=kys.copy(), xw=xw.copy(), yw=kyw.copy(),
                     ell0=(ells0, ellw0), skins=skins)  # fmt: skip

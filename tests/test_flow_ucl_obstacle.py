@@ -1,6 +1,6 @@
 """Measured dam break against an isolated obstacle (Soares-Frazao & Zech 2007), 30 s.
 
-Slow (about 5 min on 2 cores at dx = 0.1 m): run with ``pytest -m slow``.
+Slow (about 1.5 min on 2 cores at dx = 0.1 m): run with ``pytest -m slow``.
 Data: tests/data/soares_frazao_2007_gauges_h.txt (credit: S. Soares-Frazao and Y. Zech,
 J. Hydraul. Res. 45(sup1):27-36, 2007; free of use with acknowledgement).
 """
