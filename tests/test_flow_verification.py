@@ -124,8 +124,9 @@ def test_v7_outflow_is_tallied():
 
 @pytest.mark.xfail(
     strict=True,
-    reason="known gap: SPH lake at rest is not well balanced here; spurious speeds grow to"
-    " ~0.03 m/s in 100 s (spec V11 asks <= 3.1e-3 m/s); see docs/flow.md",
+    reason="known gap: the bilinear bed gradient does not balance the SPH pressure and the"
+    " square seeding lattice is unstable at kappa 1.3; spurious speeds grow to ~0.03 m/s in"
+    " 100 s (spec V11 asks <= 3.1e-3 m/s); see docs/flow.md",
 )
 def test_v11_lake_at_rest_over_a_bump():
     dx = 1.0
