@@ -50,11 +50,7 @@ def dwdr_cubic_inv(r, inv_ell, dim):
 @njit(cache=True, inline="always")
 def w_and_rdwdr_cubic(r, inv_ell, dim):
     """``(W(r, l), r dW/dr)`` together from the inverse smoothing length (hot loops)."""
-    q = r * inv_ell
-    s = (_SIG1 if dim == 1 else _SIG2 * inv_ell) * inv_ell
-    t = max(2.0 - q, 0.0)
-    u = max(1.0 - q, 0.0)
-    return s * (0.25 * t * t * t - u * u * u), s * q * (3.0 * u * u - 0.75 * t * t)
+    return w_cubic_inv(r, inv_ell, dim), r * dwdr_cubic_inv(r, inv_ell, dim)
 
 
 @njit(cache=True, inline="always")
