@@ -2,8 +2,10 @@
 
 :class:`BedSurface` reads ``topographic__elevation`` and the node status of a
 :class:`~landlab.RasterModelGrid`, precomputes nodal gradients and Hessians
-(central differences) and interpolates them bilinearly to points with the numba
-kernels of :mod:`landlab_geoflow.kernels.terrain`.
+(fourth-order differences where the stencil is open) and samples points with the
+numba kernels of :mod:`landlab_geoflow.kernels.terrain`: elevation and gradient
+from a C¹ bicubic Hermite patch per cell (one function and its exact gradient),
+the Hessian bilinearly. LOOPED grid edges make the surface periodic.
 
 Examples
 --------
@@ -15,7 +17,7 @@ Examples
 >>> s = bed.sample(np.array([3.3, 50.0]), np.array([4.1, 1.0]))
 >>> s.elevation.round(6).tolist(), s.flag.tolist()
 ([1.65, 5.0], [0, 1])
->>> s.gradient_x.tolist()
+>>> s.gradient_x.round(12).tolist()
 [0.5, 0.5]
 >>> float(s.gravity_factor[0])  # cos^2 of the slope angle
 0.8
@@ -33,11 +35,24 @@ from .kernels.terrain import (
     FLAG_OK,
     FLAG_OUTSIDE,
     bed_normal_and_gravity,
+    hermite_cells,
     nodal_bed_derivatives,
     sample_bed,
 )
 
-__all__ = ["BedSurface", "BedSample", "FLAG_OK", "FLAG_OUTSIDE", "FLAG_CLOSED"]
+__all__ = ["BedSurface", "BedSample", "FLAG_OK", "FLAG_OUTSIDE", "FLAG_CLOSED", "looped_axes"]
+
+
+def looped_axes(grid: RasterModelGrid) -> tuple[bool, bool]:
+    """Whether the grid is periodic in x and in y (both edges of the axis LOOPED).
+
+    Periods are ``ncols * dx`` and ``nrows * dy``: every node is a distinct sample.
+    """
+    status = grid.status_at_node.reshape(grid.shape)
+    looped = NodeStatus.LOOPED
+    perx = bool(np.all(status[1:-1, 0] == looped) and np.all(status[1:-1, -1] == looped))
+    pery = bool(np.all(status[0, 1:-1] == looped) and np.all(status[-1, 1:-1] == looped))
+    return perx, pery
 
 
 class BedSample(NamedTuple):
@@ -55,7 +70,7 @@ class BedSample(NamedTuple):
 
 
 class BedSurface:
-    """Nodal bed geometry of a raster grid and its bilinear interpolation to points.
+    """Nodal bed geometry of a raster grid, sampled at points (C¹ Hermite patches).
 
     Parameters
     ----------
@@ -92,8 +107,12 @@ class BedSurface:
                 " (grid.set_nodata_nodes_to_closed) or fill them"
             )
         self.z = np.ascontiguousarray(z)
+        self.periodic = looped_axes(g)
         self.zx, self.zy, self.zxx, self.zxy, self.zyy = nodal_bed_derivatives(
-            self.z, self.closed, self.dx, self.dy
+            self.z, self.closed, self.dx, self.dy, *self.periodic
+        )
+        self.hermite_cells = hermite_cells(
+            self.z, self.zx, self.zy, self.closed, self.dx, self.dy, *self.periodic
         )
         self._bc_code = g.bc_set_code
 
@@ -124,6 +143,7 @@ class BedSurface:
         out, flag = sample_bed(
             x, y, self.x0, self.y0, self.dx, self.dy,
             self.z, self.zx, self.zy, self.zxx, self.zxy, self.zyy, self.closed,
+            self.hermite_cells, *self.periodic,
         )  # fmt: skip
         zeros = np.zeros_like(x)
         u = zeros if u is None else np.ascontiguousarray(u, dtype=np.float64)

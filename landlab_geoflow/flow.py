@@ -17,7 +17,7 @@ import numpy as np
 from landlab import Component, NodeStatus, RasterModelGrid
 from scipy.ndimage import distance_transform_edt
 
-from .bed_surface import BedSurface
+from .bed_surface import BedSurface, looped_axes
 from .citation import CITATION
 from .grid_transfer import TransferError
 from .kernels.basal import coulomb_deceleration, manning_implicit, voellmy_acceleration
@@ -365,12 +365,7 @@ class SPHTwoPhaseFlow(Component):
     def _setup_domain(self):
         g = self._grid
         nrows, ncols = g.shape
-        status = g.status_at_node.reshape(g.shape)
-        left, right = status[1:-1, 0], status[1:-1, -1]
-        bottom, top = status[0, 1:-1], status[-1, 1:-1]
-        looped = NodeStatus.LOOPED
-        self._perx = bool(np.all(left == looped) and np.all(right == looped))
-        self._pery = bool(np.all(bottom == looped) and np.all(top == looped))
+        self._perx, self._pery = looped_axes(g)
         self._x0 = float(g.x_of_node[0])
         self._y0 = float(g.y_of_node[0])
         self._period_x = ncols * g.dx if self._perx else 0.0

@@ -1,13 +1,29 @@
-"""Bed geometry kernels: nodal derivatives of a raster and bilinear sampling at points.
+"""Bed geometry kernels: nodal derivatives of a raster and C¹ sampling at points.
 
 The raster is given as a C-ordered ``(nrows, ncols)`` array whose row 0 is the
 southern row (Landlab node order), with origin ``(x0, y0)`` at node 0 and
-spacings ``dx``, ``dy``. Nodal first derivatives are central differences
-(second-order one-sided differences at grid edges and next to closed nodes);
-nodal second derivatives are the standard three-point differences and the
-cross derivative is the central difference of the nodal x-derivative. These
-nodal values are then interpolated bilinearly to points (model-spec §8.2): the
-analytic gradient of the bilinear patch is discontinuous and is not used.
+spacings ``dx``, ``dy``; it may be periodic in x and/or y (Landlab LOOPED
+edges: the period is ``ncols * dx``, the cell between the last and the first
+node column closes the ring).
+
+Nodal derivatives are fourth-order central differences where the surface is
+smooth on a seven-node stencil (every fourth difference of z at nodes i-1..i+1 at
+most half the largest neighbouring second difference), and fall back to
+second-order central differences at kinks of the curvature, on rough ground and
+three nodes from grid edges and closed nodes, then to one-sided differences.
+Interior slopes are limited as for a monotone Hermite interpolant (zero at local
+extrema and plateau edges, at most three times the smaller adjacent secant), so
+the patches add no pits or bumps between nodes. The cross derivative is the same
+difference, along y, of the nodal x-derivative (not limited).
+
+Points are sampled with a bicubic Hermite patch per cell built on the nodal
+values z, z_x, z_y and z_xy: elevation and gradient are one C¹ function and its
+exact gradient, so the bed force is the gradient of a potential (the lake at rest
+stays at rest, model-spec V11; a bilinear interpolation of nodal gradients is not
+a gradient and is not well balanced). The Hessian (used only in the curvature
+term of g_eff) is the bilinear interpolation of the nodal second differences.
+In a cell with a closed corner every quantity falls back to the bilinear
+interpolation over the open corners.
 
 Sampling flags
 --------------
@@ -32,50 +48,114 @@ FLAG_CLOSED = 2
 
 
 @njit(cache=True)
-def _d1(z, closed, j, i, dj, di, h):
-    """First derivative along (dj, di) at node (j, i), avoiding closed nodes."""
-    jp, ip, jm, im = j + dj, i + di, j - dj, i - di
-    up = 0 <= jp < z.shape[0] and 0 <= ip < z.shape[1] and not closed[jp, ip]
-    dn = 0 <= jm < z.shape[0] and 0 <= im < z.shape[1] and not closed[jm, im]
-    if up and dn:
-        return (z[jp, ip] - z[jm, im]) / (2.0 * h)
-    if up:
-        jpp, ipp = j + 2 * dj, i + 2 * di
-        if 0 <= jpp < z.shape[0] and 0 <= ipp < z.shape[1] and not closed[jpp, ipp]:
-            return (-3.0 * z[j, i] + 4.0 * z[jp, ip] - z[jpp, ipp]) / (2.0 * h)
-        return (z[jp, ip] - z[j, i]) / h
-    if dn:
-        jmm, imm = j - 2 * dj, i - 2 * di
-        if 0 <= jmm < z.shape[0] and 0 <= imm < z.shape[1] and not closed[jmm, imm]:
-            return (3.0 * z[j, i] - 4.0 * z[jm, im] + z[jmm, imm]) / (2.0 * h)
-        return (z[j, i] - z[jm, im]) / h
+def _node(closed, j, i, perx, pery):
+    """Flat index of node (j, i) wrapped on periodic axes, or -1 if absent or closed."""
+    ny, nx = closed.shape
+    jj = np.int64(j)
+    ii = np.int64(i)
+    if perx:
+        ii = ii % nx
+    if pery:
+        jj = jj % ny
+    if jj < 0 or jj >= ny or ii < 0 or ii >= nx or closed[jj, ii]:
+        return -1
+    return jj * nx + ii
+
+
+# a node's fourth-order differences are used only where the surface is smooth on
+# the stencil: at each of the nodes i-1, i, i+1 the fourth difference of z is at
+# most this fraction of the largest neighbouring second difference (a kink in the
+# curvature, e.g. where an arc meets a plane, or DEM noise fails the test)
+_SMOOTH_RATIO = 0.5
+
+
+@njit(cache=True)
+def _stencil(closed, j, i, dj, di, perx, pery, out):
+    """Flat indices of nodes i-3..i+3 along (dj, di) into ``out`` (-1 if absent/closed)."""
+    for k in range(7):
+        out[k] = _node(closed, j + (k - 3) * dj, i + (k - 3) * di, perx, pery)
+
+
+@njit(cache=True)
+def _smooth(zf, st):
+    """Whether the seven-node stencil ``st`` is open and smooth (see _SMOOTH_RATIO)."""
+    for k in range(7):
+        if st[k] < 0:
+            return False
+    for c in range(2, 5):  # nodes i-1, i, i+1
+        sm = zf[st[c - 2]] - 2.0 * zf[st[c - 1]] + zf[st[c]]
+        s0 = zf[st[c - 1]] - 2.0 * zf[st[c]] + zf[st[c + 1]]
+        sp = zf[st[c]] - 2.0 * zf[st[c + 1]] + zf[st[c + 2]]
+        d4 = sp - 2.0 * s0 + sm
+        big = max(abs(sm), max(abs(s0), abs(sp)))
+        if abs(d4) > _SMOOTH_RATIO * big:
+            return False
+    return True
+
+
+@njit(cache=True)
+def _d1(zf, closed, j, i, dj, di, h, perx, pery, st, limit):
+    """First derivative along (dj, di) at node (j, i), avoiding closed nodes.
+
+    Fourth-order central where the seven-node stencil is open and smooth, else
+    second-order central, else second- or first-order one-sided. ``st`` is a
+    scratch array of seven ints. With ``limit`` an interior slope is limited as
+    for a monotone cubic Hermite interpolant (Fritsch & Carlson 1980): zero where
+    the two adjacent secants differ in sign or one is zero (local extrema,
+    plateau edges: no spurious pits or bumps in the patches), otherwise at most
+    three times the smaller secant.
+    """
+    _stencil(closed, j, i, dj, di, perx, pery, st)
+    m2, m1, c, p1, p2 = st[1], st[2], st[3], st[4], st[5]
+    if p1 >= 0 and m1 >= 0:
+        if _smooth(zf, st):
+            d = (8.0 * (zf[p1] - zf[m1]) - (zf[p2] - zf[m2])) / (12.0 * h)
+        else:
+            d = (zf[p1] - zf[m1]) / (2.0 * h)
+        if limit:
+            sl = (zf[c] - zf[m1]) / h
+            sr = (zf[p1] - zf[c]) / h
+            if sl * sr <= 0.0:
+                return 0.0
+            cap = 3.0 * min(abs(sl), abs(sr))
+            if abs(d) > cap:
+                d = cap if d > 0.0 else -cap
+        return d
+    if p1 >= 0:
+        if p2 >= 0:
+            return (-3.0 * zf[c] + 4.0 * zf[p1] - zf[p2]) / (2.0 * h)
+        return (zf[p1] - zf[c]) / h
+    if m1 >= 0:
+        if m2 >= 0:
+            return (3.0 * zf[c] - 4.0 * zf[m1] + zf[m2]) / (2.0 * h)
+        return (zf[c] - zf[m1]) / h
     return 0.0
 
 
 @njit(cache=True)
-def _d2(z, closed, j, i, dj, di, h):
-    """Second derivative along (dj, di) at node (j, i), avoiding closed nodes."""
-    ny, nx = z.shape
-    jp, ip, jm, im = j + dj, i + di, j - dj, i - di
-    up = 0 <= jp < ny and 0 <= ip < nx and not closed[jp, ip]
-    dn = 0 <= jm < ny and 0 <= im < nx and not closed[jm, im]
-    if up and dn:
-        return (z[jp, ip] - 2.0 * z[j, i] + z[jm, im]) / (h * h)
-    if up:
-        jpp, ipp = j + 2 * dj, i + 2 * di
-        if 0 <= jpp < ny and 0 <= ipp < nx and not closed[jpp, ipp]:
-            return (z[j, i] - 2.0 * z[jp, ip] + z[jpp, ipp]) / (h * h)
-        return 0.0
-    if dn:
-        jmm, imm = j - 2 * dj, i - 2 * di
-        if 0 <= jmm < ny and 0 <= imm < nx and not closed[jmm, imm]:
-            return (z[j, i] - 2.0 * z[jm, im] + z[jmm, imm]) / (h * h)
-        return 0.0
+def _d2(zf, closed, j, i, dj, di, h, perx, pery, st):
+    """Second derivative along (dj, di) at node (j, i), avoiding closed nodes.
+
+    Fourth-order central where the seven-node stencil is open and smooth, else
+    the three-point central difference, else the one-sided three-point
+    difference (0 if none).
+    """
+    _stencil(closed, j, i, dj, di, perx, pery, st)
+    m2, m1, c, p1, p2 = st[1], st[2], st[3], st[4], st[5]
+    if p1 >= 0 and m1 >= 0:
+        if _smooth(zf, st):
+            s = 16.0 * (zf[p1] + zf[m1]) - (zf[p2] + zf[m2]) - 30.0 * zf[c]
+            return s / (12.0 * h * h)
+        return (zf[p1] - 2.0 * zf[c] + zf[m1]) / (h * h)
+    if p1 >= 0 and p2 >= 0:
+        return (zf[c] - 2.0 * zf[p1] + zf[p2]) / (h * h)
+    if m1 >= 0 and m2 >= 0:
+        return (zf[c] - 2.0 * zf[m1] + zf[m2]) / (h * h)
     return 0.0
 
 
 @njit(cache=True, parallel=True)
-def nodal_bed_derivatives(z, closed, dx, dy):
+def nodal_bed_derivatives(z, closed, dx, dy, perx=False, pery=False):
     """Nodal gradient and Hessian of a raster.
 
     Parameters
@@ -86,6 +166,8 @@ def nodal_bed_derivatives(z, closed, dx, dy):
         True at closed (wall / nodata) nodes, whose values are never read.
     dx, dy : float
         Node spacings.
+    perx, pery : bool
+        Periodic (looped) in x, in y.
 
     Returns
     -------
@@ -102,34 +184,110 @@ def nodal_bed_derivatives(z, closed, dx, dy):
     (True, True, True)
     """
     ny, nx = z.shape
+    zf = z.reshape(-1)
     zx = np.zeros((ny, nx))
     zy = np.zeros((ny, nx))
     zxx = np.zeros((ny, nx))
     zxy = np.zeros((ny, nx))
     zyy = np.zeros((ny, nx))
     for j in prange(ny):
+        st = np.empty(7, dtype=np.int64)
         for i in range(nx):
             if closed[j, i]:
                 continue
-            zx[j, i] = _d1(z, closed, j, i, 0, 1, dx)
-            zy[j, i] = _d1(z, closed, j, i, 1, 0, dy)
-            zxx[j, i] = _d2(z, closed, j, i, 0, 1, dx)
-            zyy[j, i] = _d2(z, closed, j, i, 1, 0, dy)
+            zx[j, i] = _d1(zf, closed, j, i, 0, 1, dx, perx, pery, st, True)
+            zy[j, i] = _d1(zf, closed, j, i, 1, 0, dy, perx, pery, st, True)
+            zxx[j, i] = _d2(zf, closed, j, i, 0, 1, dx, perx, pery, st)
+            zyy[j, i] = _d2(zf, closed, j, i, 1, 0, dy, perx, pery, st)
+    zxf = zx.reshape(-1)
     for j in prange(ny):
+        st = np.empty(7, dtype=np.int64)
         for i in range(nx):
             if closed[j, i]:
                 continue
-            zxy[j, i] = _d1(zx, closed, j, i, 1, 0, dy)
+            zxy[j, i] = _d1(zxf, closed, j, i, 1, 0, dy, perx, pery, st, False)
     return zx, zy, zxx, zxy, zyy
 
 
 @njit(cache=True)
-def bilinear_weights(px, py, x0, y0, dx, dy, ny, nx, closed):
-    """Cell indices, renormalised weights and flag for one point.
+def _edge_ok(zf, closed, j, i, dj, di, h, perx, pery, slope, st):
+    """Whether the Hermite gradient along the cell edge from node (j, i) to the next
+    node along (dj, di) keeps the shape of the data.
 
-    Returns ``(j, i, w00, w10, w01, w11, flag)`` where the weights belong to
-    nodes (j, i), (j, i+1), (j+1, i), (j+1, i+1); weights of closed nodes are
-    zero and the rest renormalised to sum to one (all zero if none is open).
+    Checked only next to a node where the surface is not smooth (a kink in the
+    curvature, rough ground): where the secants of the edge and of its two
+    neighbouring edges are monotone (locally convex or concave data), the
+    Hermite slope along the edge must be monotone too, i.e. the edge's secant
+    lies between (2 s0 + s1) / 3 and (s0 + 2 s1) / 3 of the nodal slopes.
+    """
+    a = _node(closed, j, i, perx, pery)
+    b = _node(closed, j + dj, i + di, perx, pery)
+    am = _node(closed, j - dj, i - di, perx, pery)
+    bp = _node(closed, j + 2 * dj, i + 2 * di, perx, pery)
+    if a < 0 or b < 0 or am < 0 or bp < 0:
+        return True
+    _stencil(closed, j, i, dj, di, perx, pery, st)
+    smooth_a = _smooth(zf, st)
+    _stencil(closed, j + dj, i + di, dj, di, perx, pery, st)
+    if smooth_a and _smooth(zf, st):
+        return True
+    sl = (zf[a] - zf[am]) / h
+    sc = (zf[b] - zf[a]) / h
+    sr = (zf[bp] - zf[b]) / h
+    eps = 1e-9 * (abs(sl) + abs(sc) + abs(sr))  # secants equal to round-off count as monotone
+    if not ((sl <= sc + eps and sc <= sr + eps) or (sl >= sc - eps and sc >= sr - eps)):
+        return True
+    s0 = slope[a]
+    s1 = slope[b]
+    lo = min((2.0 * s0 + s1) / 3.0, (s0 + 2.0 * s1) / 3.0)
+    hi = max((2.0 * s0 + s1) / 3.0, (s0 + 2.0 * s1) / 3.0)
+    return lo - eps <= sc and sc <= hi + eps
+
+
+@njit(cache=True, parallel=True)
+def hermite_cells(z, zx, zy, closed, dx, dy, perx=False, pery=False):
+    """Cells where the bicubic Hermite patch is used (True) or the bilinear fallback.
+
+    A cell (j, i), between nodes j, j + 1 and i, i + 1 (wrapped on periodic
+    axes), falls back to the bilinear interpolation of the nodal values when
+    the Hermite gradient along one of its four edges would not keep the
+    monotone shape of locally convex or concave data next to a kink of the
+    curvature (see :func:`_edge_ok`): there the patch would add a spurious
+    overshoot of the slope (e.g. 0.6 % where a 22-degree plane meets an arc).
+
+    Returns
+    -------
+    ndarray of bool, shape (nrows, ncols)
+        Entry (j, i) for the cell whose lower-left node is (j, i); the last
+        row / column is meaningful only on periodic axes.
+    """
+    ny, nx = z.shape
+    zf = z.reshape(-1)
+    sx = zx.reshape(-1)
+    sy = zy.reshape(-1)
+    ok = np.ones((ny, nx), dtype=np.bool_)
+    for j in prange(ny):
+        st = np.empty(7, dtype=np.int64)
+        for i in range(nx):
+            good = True
+            for k in range(2):
+                if good and not _edge_ok(zf, closed, j + k, i, 0, 1, dx, perx, pery, sx, st):
+                    good = False
+                if good and not _edge_ok(zf, closed, j, i + k, 1, 0, dy, perx, pery, sy, st):
+                    good = False
+            ok[j, i] = good
+    return ok
+
+
+@njit(cache=True)
+def cell_weights(px, py, x0, y0, dx, dy, ny, nx, closed, perx, pery):
+    """Cell of one point, its local coordinates, bilinear weights and flag.
+
+    Returns ``(j, i, j1, i1, tx, ty, w00, w10, w01, w11, flag)``: the cell's
+    corner nodes are (j, i), (j, i1), (j1, i), (j1, i1) (``i1 = i + 1``, wrapped
+    on a periodic axis), ``tx, ty`` in [0, 1] the position in the cell, and the
+    weights belong to the four corners in that order; weights of closed nodes
+    are zero and the rest renormalised to sum to one (all zero if none is open).
     """
     flag = FLAG_OK
     fx = (px - x0) / dx
@@ -142,20 +300,36 @@ def bilinear_weights(px, py, x0, y0, dx, dy, ny, nx, closed):
         fx = rx
     if abs(fy - ry) < 1e-9:
         fy = ry
-    if not (fx >= 0.0 and fx <= nx - 1.0 and fy >= 0.0 and fy <= ny - 1.0):
+    if not np.isfinite(fx) or not np.isfinite(fy):
         flag = FLAG_OUTSIDE
         if not np.isfinite(fx):
             fx = 0.0
         if not np.isfinite(fy):
             fy = 0.0
+    if perx:
+        fx = fx - nx * math.floor(fx / nx)
+    elif not (fx >= 0.0 and fx <= nx - 1.0):
+        flag = FLAG_OUTSIDE
         fx = min(max(fx, 0.0), nx - 1.0)
+    if pery:
+        fy = fy - ny * math.floor(fy / ny)
+    elif not (fy >= 0.0 and fy <= ny - 1.0):
+        flag = FLAG_OUTSIDE
         fy = min(max(fy, 0.0), ny - 1.0)
-    i = min(int(math.floor(fx)), nx - 2) if nx > 1 else 0
-    j = min(int(math.floor(fy)), ny - 2) if ny > 1 else 0
-    tx = fx - i if nx > 1 else 0.0
-    ty = fy - j if ny > 1 else 0.0
-    i1 = min(i + 1, nx - 1)
-    j1 = min(j + 1, ny - 1)
+    if perx:
+        i = min(int(math.floor(fx)), nx - 1)
+        i1 = (i + 1) % nx
+    else:
+        i = min(int(math.floor(fx)), nx - 2) if nx > 1 else 0
+        i1 = min(i + 1, nx - 1)
+    if pery:
+        j = min(int(math.floor(fy)), ny - 1)
+        j1 = (j + 1) % ny
+    else:
+        j = min(int(math.floor(fy)), ny - 2) if ny > 1 else 0
+        j1 = min(j + 1, ny - 1)
+    tx = fx - i if (nx > 1 or perx) else 0.0
+    ty = fy - j if (ny > 1 or pery) else 0.0
     w00 = (1.0 - tx) * (1.0 - ty)
     w10 = tx * (1.0 - ty)
     w01 = (1.0 - tx) * ty
@@ -181,21 +355,99 @@ def bilinear_weights(px, py, x0, y0, dx, dy, ny, nx, closed):
             w10 /= s
             w01 /= s
             w11 /= s
+    return j, i, j1, i1, tx, ty, w00, w10, w01, w11, flag
+
+
+@njit(cache=True)
+def bilinear_weights(px, py, x0, y0, dx, dy, ny, nx, closed):
+    """Cell indices, renormalised weights and flag for one point (non-periodic).
+
+    Returns ``(j, i, w00, w10, w01, w11, flag)`` where the weights belong to
+    nodes (j, i), (j, i+1), (j+1, i), (j+1, i+1); weights of closed nodes are
+    zero and the rest renormalised to sum to one (all zero if none is open).
+    """
+    j, i, _, _, _, _, w00, w10, w01, w11, flag = cell_weights(
+        px, py, x0, y0, dx, dy, ny, nx, closed, False, False
+    )
     return j, i, w00, w10, w01, w11, flag
 
 
 @njit(cache=True)
-def _interp(a, j, i, w00, w10, w01, w11):
-    nx = a.shape[1]
-    ny = a.shape[0]
-    i1 = min(i + 1, nx - 1)
-    j1 = min(j + 1, ny - 1)
-    return w00 * a[j, i] + w10 * a[j, i1] + w01 * a[j1, i] + w11 * a[j1, i1]
+def _hermite(t):
+    """Cubic Hermite basis on [0, 1] and its derivative.
+
+    Returns ``(h0, h1, g0, g1, d0, d1, e0, e1)``: value bases h0 (value 1 at
+    t = 0), h1 (at t = 1), slope bases g0, g1, and their derivatives d0, d1,
+    e0, e1 with respect to t.
+    """
+    t2 = t * t
+    t3 = t2 * t
+    h1 = 3.0 * t2 - 2.0 * t3
+    h0 = 1.0 - h1
+    g0 = t3 - 2.0 * t2 + t
+    g1 = t3 - t2
+    d1 = 6.0 * (t - t2)
+    d0 = -d1
+    e0 = 3.0 * t2 - 4.0 * t + 1.0
+    e1 = 3.0 * t2 - 2.0 * t
+    return h0, h1, g0, g1, d0, d1, e0, e1
+
+
+@njit(cache=True)
+def _corner(f, fx, fy, fxy, hx, gx, dhx, dgx, hy, gy, dhy, dgy):
+    """One corner's share of the patch value and of its t-derivatives.
+
+    ``f, fx, fy, fxy`` are the corner's value and scaled slopes (times dx, dy,
+    dx dy); ``h, g`` its value and slope bases along each axis, ``dh, dg``
+    their derivatives.
+    """
+    val = f * hx * hy + fx * gx * hy + fy * hx * gy + fxy * gx * gy
+    dtx = f * dhx * hy + fx * dgx * hy + fy * dhx * gy + fxy * dgx * gy
+    dty = f * hx * dhy + fx * gx * dhy + fy * hx * dgy + fxy * gx * dgy
+    return val, dtx, dty
+
+
+@njit(cache=True)
+def _bicubic(z, zx, zy, zxy, j, i, j1, i1, tx, ty, dx, dy):
+    """Value and gradient at (tx, ty) of the bicubic Hermite patch on one cell."""
+    a0, a1, ag0, ag1, da0, da1, dag0, dag1 = _hermite(tx)
+    b0, b1, bg0, bg1, db0, db1, dbg0, dbg1 = _hermite(ty)
+    sxy = dx * dy
+    # values relative to the first corner: the value bases sum to one and their
+    # derivatives to zero, so this is exact and keeps round-off at the slope's scale
+    zr = z[j, i]
+    v00, x00, y00 = _corner(
+        0.0, zx[j, i] * dx, zy[j, i] * dy, zxy[j, i] * sxy,
+        a0, ag0, da0, dag0, b0, bg0, db0, dbg0,
+    )  # fmt: skip
+    v10, x10, y10 = _corner(
+        z[j, i1] - zr, zx[j, i1] * dx, zy[j, i1] * dy, zxy[j, i1] * sxy,
+        a1, ag1, da1, dag1, b0, bg0, db0, dbg0,
+    )  # fmt: skip
+    v01, x01, y01 = _corner(
+        z[j1, i] - zr, zx[j1, i] * dx, zy[j1, i] * dy, zxy[j1, i] * sxy,
+        a0, ag0, da0, dag0, b1, bg1, db1, dbg1,
+    )  # fmt: skip
+    v11, x11, y11 = _corner(
+        z[j1, i1] - zr, zx[j1, i1] * dx, zy[j1, i1] * dy, zxy[j1, i1] * sxy,
+        a1, ag1, da1, dag1, b1, bg1, db1, dbg1,
+    )  # fmt: skip
+    val = zr + (v00 + v10 + v01 + v11)
+    return val, (x00 + x10 + x01 + x11) / dx, (y00 + y10 + y01 + y11) / dy
 
 
 @njit(cache=True, parallel=True)
-def sample_bed(px, py, x0, y0, dx, dy, z, zx, zy, zxx, zxy, zyy, closed):
-    """Bilinearly interpolate elevation, gradient and Hessian to points.
+def sample_bed(
+    px, py, x0, y0, dx, dy, z, zx, zy, zxx, zxy, zyy, closed, hcell, perx=False, pery=False
+):
+    """Elevation, gradient and Hessian of the bed at points.
+
+    Elevation and gradient come from the bicubic Hermite patch of the point's
+    cell (C¹ across cells), the Hessian from the bilinear interpolation of the
+    nodal second derivatives; in a cell with a closed corner all six are the
+    renormalised bilinear interpolation over the open corners, and in a cell
+    that ``hcell`` marks False (:func:`hermite_cells`) elevation and gradient
+    are bilinear.
 
     Parameters
     ----------
@@ -206,6 +458,10 @@ def sample_bed(px, py, x0, y0, dx, dy, z, zx, zy, zxx, zxy, zyy, closed):
     z, zx, zy, zxx, zxy, zyy : ndarray, shape (nrows, ncols)
         Nodal elevation and derivatives (from :func:`nodal_bed_derivatives`).
     closed : ndarray of bool, shape (nrows, ncols)
+    hcell : ndarray of bool, shape (nrows, ncols)
+        Cells that use the Hermite patch (from :func:`hermite_cells`).
+    perx, pery : bool
+        Periodic (looped) in x, in y.
 
     Returns
     -------
@@ -213,20 +469,40 @@ def sample_bed(px, py, x0, y0, dx, dy, z, zx, zy, zxx, zxy, zyy, closed):
         Rows b, b_x, b_y, b_xx, b_xy, b_yy (each row contiguous).
     flag : ndarray of int8, shape (n,)
         ``FLAG_OK``, ``FLAG_OUTSIDE`` or ``FLAG_CLOSED``.
+
+    Examples
+    --------
+    A cubic is reproduced exactly where the fourth-order nodal differences are:
+
+    >>> import numpy as np
+    >>> y, x = np.mgrid[0:10, 0:10].astype(float)
+    >>> f = lambda x, y: 0.1 * x**3 + x * y + 0.5 * y * y
+    >>> closed = np.zeros(x.shape, bool)
+    >>> d = nodal_bed_derivatives(f(x, y), closed, 1.0, 1.0)
+    >>> hcell = hermite_cells(f(x, y), d[0], d[1], closed, 1.0, 1.0)
+    >>> out, flag = sample_bed(np.array([4.3]), np.array([4.6]), 0.0, 0.0, 1.0, 1.0,
+    ...                        f(x, y), *d, closed, hcell)
+    >>> bool(np.isclose(out[0, 0], f(4.3, 4.6))), bool(np.isclose(out[1, 0], 0.3 * 4.3**2 + 4.6))
+    (True, True)
     """
     n = px.shape[0]
     ny, nx = z.shape
     out = np.zeros((6, n))
     flag = np.zeros(n, dtype=np.int8)
     for k in prange(n):
-        j, i, w00, w10, w01, w11, f = bilinear_weights(px[k], py[k], x0, y0, dx, dy, ny, nx, closed)
+        j, i, j1, i1, tx, ty, w00, w10, w01, w11, f = cell_weights(
+            px[k], py[k], x0, y0, dx, dy, ny, nx, closed, perx, pery
+        )
         flag[k] = f
-        out[0, k] = _interp(z, j, i, w00, w10, w01, w11)
-        out[1, k] = _interp(zx, j, i, w00, w10, w01, w11)
-        out[2, k] = _interp(zy, j, i, w00, w10, w01, w11)
-        out[3, k] = _interp(zxx, j, i, w00, w10, w01, w11)
-        out[4, k] = _interp(zxy, j, i, w00, w10, w01, w11)
-        out[5, k] = _interp(zyy, j, i, w00, w10, w01, w11)
+        if f == FLAG_CLOSED or not hcell[j, i]:
+            out[0, k] = w00 * z[j, i] + w10 * z[j, i1] + w01 * z[j1, i] + w11 * z[j1, i1]
+            out[1, k] = w00 * zx[j, i] + w10 * zx[j, i1] + w01 * zx[j1, i] + w11 * zx[j1, i1]
+            out[2, k] = w00 * zy[j, i] + w10 * zy[j, i1] + w01 * zy[j1, i] + w11 * zy[j1, i1]
+        else:
+            out[0, k], out[1, k], out[2, k] = _bicubic(z, zx, zy, zxy, j, i, j1, i1, tx, ty, dx, dy)
+        out[3, k] = w00 * zxx[j, i] + w10 * zxx[j, i1] + w01 * zxx[j1, i] + w11 * zxx[j1, i1]
+        out[4, k] = w00 * zxy[j, i] + w10 * zxy[j, i1] + w01 * zxy[j1, i] + w11 * zxy[j1, i1]
+        out[5, k] = w00 * zyy[j, i] + w10 * zyy[j, i1] + w01 * zyy[j1, i] + w11 * zyy[j1, i1]
     return out, flag
 
 
