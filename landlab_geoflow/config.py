@@ -193,7 +193,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
     },
     "numerics": {
         "particle_spacing": Key("length", None, lo=0.0, lo_open=True, doc="default: DEM spacing"),
-        "smoothing_ratio": Key("number", 1.3, lo=0.0, lo_open=True, doc="kappa"),
+        "smoothing_ratio": Key("number", 1.2, lo=0.0, lo_open=True, doc="kappa"),
         "cfl": Key("number", 0.3, lo=0.0, hi=1.0, lo_open=True, doc="Courant number"),
         "artificial_viscosity": Key("number", 1.0, lo=0.0, doc="Lax-Friedrichs coefficient"),
         "max_time_step": Key("time", 1.0, lo=0.0, lo_open=True, doc="upper bound of dt"),

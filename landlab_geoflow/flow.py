@@ -113,7 +113,8 @@ class SPHTwoPhaseFlow(Component):
         Initial particle spacing (m); default the grid spacing.
     smoothing_ratio : float
         Initial smoothing length over particle spacing (kappa in l = kappa
-        (m/h)^(1/2)).
+        (m/h)^(1/2)). The default 1.2 is the value at which the square seeding
+        lattice is a stable arrangement of the cubic spline (docs/flow.md).
     cfl : float
         Courant number of the time step.
     gravity : float
@@ -247,7 +248,7 @@ class SPHTwoPhaseFlow(Component):
         terminal_velocity=5.0,
         drag_exponent=1,
         particle_spacing=None,
-        smoothing_ratio=1.3,
+        smoothing_ratio=1.2,
         cfl=0.3,
         gravity=9.81,
         artificial_viscosity=1.0,
@@ -786,7 +787,22 @@ class SPHTwoPhaseFlow(Component):
         return h, ell, om
 
     def _evaluate(
-        self, xs, ys, vsx, vsy, xw, yw, vwx, vwy, hs0, ells0, hw0, ellw0, lists=None, fixed=None
+        self,
+        xs,
+        ys,
+        vsx,
+        vsy,
+        xw,
+        yw,
+        vwx,
+        vwy,
+        hs0,
+        ells0,
+        hw0,
+        ellw0,
+        lists=None,
+        fixed=None,
+        walls=None,
     ):
         """All explicit accelerations and per-particle data at one stage.
 
@@ -810,12 +826,14 @@ class SPHTwoPhaseFlow(Component):
         los, his, low, hiw = lists["los"], lists["his"], lists["low"], lists["hiw"]
         gam_s, gam_w = np.ones(s.size), np.ones(w.size)
         wall_s = wall_w = None
-        if self._wall_correction and self._closed.any():
+        if walls is not None:  # a refresh at fixed state: the wall sums of that state
+            gam_s, wall_s, gam_w, wall_w = walls
+        elif self._wall_correction and self._closed.any():
             g, cl = self._grid, self._closed
             if s.size:
                 gam_s, *wall_s = wall_kernel_fraction(
                     xs,
-                    kys,
+                    ys if self._dim == 1 else kys,
                     ells0,
                     self._x0,
                     self._y0,
@@ -828,7 +846,7 @@ class SPHTwoPhaseFlow(Component):
             if w.size:
                 gam_w, *wall_w = wall_kernel_fraction(
                     xw,
-                    kyw,
+                    yw if self._dim == 1 else kyw,
                     ellw0,
                     self._x0,
                     self._y0,
@@ -987,6 +1005,7 @@ class SPHTwoPhaseFlow(Component):
             )
         data["sw"], data["ws"] = sw, ws
         data["lists"] = lists
+        data["walls"] = (gam_s, wall_s, gam_w, wall_w)
         return data
 
     # Verlet lists of a step: a smoothing length may grow to _ELL_SKIN times its
@@ -1087,7 +1106,7 @@ class SPHTwoPhaseFlow(Component):
         self._cache = self._evaluate(
             s.x, s.y, s.vx, s.vy, w.x, w.y, w.vx, w.vy,
             s.height, s.smoothing_length, w.height, w.smoothing_length,
-            lists=c["lists"], fixed=(oms, omw),
+            lists=c["lists"], fixed=(oms, omw), walls=c["walls"],
         )  # fmt: skip
 
     def _store_heights(self, data):

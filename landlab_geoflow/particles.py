@@ -159,7 +159,7 @@ def _closed_mask(grid):
 def seed_particles(
     grid: RasterModelGrid,
     particle_spacing: float | None = None,
-    smoothing_ratio: float = 1.3,
+    smoothing_ratio: float = 1.2,
     solid_field: str = RELEASE_SOLID,
     water_field: str = RELEASE_WATER,
 ) -> tuple[ParticleSet, ParticleSet]:

@@ -61,7 +61,13 @@ def _momentum(flow):
 
 
 def test_v6_component_decay_and_momentum():
-    grid, flow = periodic_layer(5.8, 4.2, basal_friction_angle=0.0, terminal_velocity=5.0)
+    # kappa = 1.3: the reference values need the kernel sums of the two (offset)
+    # square lattices to be 1 within ~1e-4; at the default 1.2 the sum over a lattice
+    # offset by a fraction of the spacing errs by up to 3.7e-3 (1.1e-3 at 1.3), and the
+    # water speed at 0.5 s comes out 3.7e-4 high through the drag coefficient
+    grid, flow = periodic_layer(
+        5.8, 4.2, basal_friction_angle=0.0, terminal_velocity=5.0, smoothing_ratio=1.3
+    )
     flow.set_particle_velocity("water", 1.0, 0.0)
     m0 = _momentum(flow)
     # collocated phases (first step): mixture momentum to round-off

@@ -122,12 +122,6 @@ def test_v7_outflow_is_tallied():
     assert np.sum(depth) * area == pytest.approx(flow.water_volume, rel=1e-12)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="known gap: the bilinear bed gradient does not balance the SPH pressure and the"
-    " square seeding lattice is unstable at kappa 1.3; spurious speeds grow to ~0.03 m/s in"
-    " 100 s (spec V11 asks <= 3.1e-3 m/s); see docs/flow.md",
-)
 def test_v11_lake_at_rest_over_a_bump():
     dx = 1.0
     grid = RasterModelGrid((24, 24), xy_spacing=dx)

@@ -59,7 +59,7 @@ def test_aligned_seeding_one_particle_per_node():
     np.testing.assert_array_equal(solid.y, grid.y_of_node[nodes])
     np.testing.assert_allclose(solid.volume, hs[nodes] * grid.dx**2, rtol=1e-15)
     np.testing.assert_allclose(solid.height, hs[nodes], rtol=1e-15)
-    assert np.all(solid.smoothing_length == 1.3 * grid.dx)
+    assert np.all(solid.smoothing_length == 1.2 * grid.dx)
 
 
 def test_seeding_is_deterministic():

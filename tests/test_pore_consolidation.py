@@ -164,7 +164,9 @@ def test_drained_base_dirichlet_and_gradient():
     st = flow.solid_state
     hyd = 1000.0 * st["g_n"] * st["alpha"] * st["h"]
     np.testing.assert_allclose(pore.basal_excess[mask], -hyd[mask], rtol=1e-12)
-    assert np.all(pore.basal_excess[~mask] < 0.0)  # drained neighbours do not matter: 0-D
+    # drained neighbours do not matter (0-D columns): the undrained ones stay at their
+    # initial zero excess up to the round-off of the resting layer's heights
+    assert np.all(np.abs(pore.basal_excess[~mask]) <= 1e-9 * hyd[~mask])
     grad = pore.basal_gradient
     assert np.all(grad[mask] > 0.0) and np.all(grad[~mask] == 0.0)
     # T_v = 0.02 after the switch: d p/d x3 at the base ~ gamma_w / sqrt(pi T_v) (early times)

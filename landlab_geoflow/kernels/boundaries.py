@@ -89,6 +89,54 @@ def wrap(x, xmin, period):
 
 
 @njit(cache=True, parallel=True)
+def _wall_fraction_1d(px, py, ell, x0, y0, dx, dy, closed, wall_dist, gam, gx, ag):
+    """1-D branch of :func:`wall_kernel_fraction` (results written in place)."""
+    ny, nx = closed.shape
+    sig = 2.0 / 3.0
+    for k in prange(px.shape[0]):
+        lk = ell[k]
+        r = 2.0 * lk
+        inn = min(max(int(math.floor((px[k] - x0) / dx + 0.5)), 0), nx - 1)
+        jj = min(max(int(math.floor((py[k] - y0) / dy + 0.5)), 0), ny - 1)
+        if wall_dist[jj, inn] > r + 1.5 * dx:
+            continue
+        i0 = int(math.floor((px[k] - r - x0) / dx))
+        i1 = int(math.ceil((px[k] + r - x0) / dx))
+        tot = 0.0
+        opn = 0.0
+        sx = 0.0
+        sa = 0.0
+        any_closed = False
+        for i in range(i0, i1 + 1):
+            ddx = px[k] - (x0 + i * dx)
+            rr = abs(ddx)
+            q = rr / lk
+            if q >= 2.0:
+                continue
+            if q < 1.0:
+                w = 1.0 - 1.5 * q * q + 0.75 * q * q * q
+                dw = -3.0 * q + 2.25 * q * q
+            else:
+                w = 0.25 * (2.0 - q) ** 3
+                dw = -0.75 * (2.0 - q) ** 2
+            tot += w
+            if closed[jj, min(max(i, 0), nx - 1)]:
+                any_closed = True
+                if rr > 0.0:
+                    g = sig / (lk * lk) * dw / rr * dx
+                    sx += g * ddx
+                    sa -= g * rr * rr
+            else:
+                opn += w
+        if not any_closed:
+            continue
+        if tot > 0.0:
+            gam[k] = max(opn / tot, 0.25)
+        gx[k] = sx
+        ag[k] = sa
+
+
+@njit(cache=True, parallel=True)
 def wall_kernel_fraction(px, py, ell, x0, y0, dx, dy, closed, wall_dist, dim):
     """Kernel truncation by walls: open fraction of the support and the wall gradient sum.
 
@@ -106,6 +154,10 @@ def wall_kernel_fraction(px, py, ell, x0, y0, dx, dy, closed, wall_dist, dim):
       alpha per unit height (alpha_i += h_i ag_i), so that Omega is the same on
       both sides of a wall.
 
+    In 1-D mode (``dim == 1``, a strip along x) the quadrature runs along the
+    node row of each particle's ``py`` with cell length ``dx`` (ghost mass per
+    unit width ``h_i dx``) and the 1-D kernel; ``gy`` is zero.
+
     Returns
     -------
     gamma, gx, gy, ag : ndarray
@@ -117,6 +169,7 @@ def wall_kernel_fraction(px, py, ell, x0, y0, dx, dy, closed, wall_dist, dim):
     gy = np.zeros(n)
     ag = np.zeros(n)
     if dim == 1:
+        _wall_fraction_1d(px, py, ell, x0, y0, dx, dy, closed, wall_dist, gam, gx, ag)
         return gam, gx, gy, ag
     sig = 10.0 / (7.0 * math.pi)
     for k in prange(n):
