@@ -112,7 +112,7 @@ class BedSurface:
             self.z, self.closed, self.dx, self.dy, *self.periodic
         )
         self.hermite_cells = hermite_cells(
-            self.z, self.zx, self.zy, self.closed, self.dx, self.dy, *self.periodic
+            self.z, self.zx, self.zy, self.zxy, self.closed, self.dx, self.dy, *self.periodic
         )
         self._bc_code = g.bc_set_code
 

@@ -244,8 +244,36 @@ def _edge_ok(zf, closed, j, i, dj, di, h, perx, pery, slope, st):
     return lo - eps <= sc and sc <= hi + eps
 
 
+@njit(cache=True)
+def _within_corners(z, zx, zy, zxy, closed, j, i, dx, dy, perx, pery):
+    """Whether the Hermite patch of cell (j, i) stays within its corners' elevation range.
+
+    Checked at 8 x 8 interior points: a patch that dips below or rises above all
+    four corners invents a pit or a bump that no data supports (rough DEMs).
+    Cells with a missing or closed corner return True (they are bilinear anyway).
+    """
+    ny, nx = z.shape
+    j1 = (j + 1) % ny if pery else j + 1
+    i1 = (i + 1) % nx if perx else i + 1
+    if j1 >= ny or i1 >= nx:
+        return True
+    if closed[j, i] or closed[j, i1] or closed[j1, i] or closed[j1, i1]:
+        return True
+    lo = min(min(z[j, i], z[j, i1]), min(z[j1, i], z[j1, i1]))
+    hi = max(max(z[j, i], z[j, i1]), max(z[j1, i], z[j1, i1]))
+    eps = 1e-9 * (hi - lo + abs(hi) + abs(lo))
+    for a in range(8):
+        for b in range(8):
+            tx = (a + 0.5) / 8.0
+            ty = (b + 0.5) / 8.0
+            v, _, _ = _bicubic(z, zx, zy, zxy, j, i, j1, i1, tx, ty, dx, dy)
+            if v < lo - eps or v > hi + eps:
+                return False
+    return True
+
+
 @njit(cache=True, parallel=True)
-def hermite_cells(z, zx, zy, closed, dx, dy, perx=False, pery=False):
+def hermite_cells(z, zx, zy, zxy, closed, dx, dy, perx=False, pery=False):
     """Cells where the bicubic Hermite patch is used (True) or the bilinear fallback.
 
     A cell (j, i), between nodes j, j + 1 and i, i + 1 (wrapped on periodic
@@ -253,7 +281,9 @@ def hermite_cells(z, zx, zy, closed, dx, dy, perx=False, pery=False):
     the Hermite gradient along one of its four edges would not keep the
     monotone shape of locally convex or concave data next to a kink of the
     curvature (see :func:`_edge_ok`): there the patch would add a spurious
-    overshoot of the slope (e.g. 0.6 % where a 22-degree plane meets an arc).
+    overshoot of the slope (e.g. 0.3 % where a 22-degree plane meets an arc);
+    and where the patch leaves the elevation range of its four corners (a pit or
+    a bump that no data supports, :func:`_within_corners`).
 
     Returns
     -------
@@ -275,6 +305,8 @@ def hermite_cells(z, zx, zy, closed, dx, dy, perx=False, pery=False):
                     good = False
                 if good and not _edge_ok(zf, closed, j, i + k, 1, 0, dy, perx, pery, sy, st):
                     good = False
+            if good:
+                good = _within_corners(z, zx, zy, zxy, closed, j, i, dx, dy, perx, pery)
             ok[j, i] = good
     return ok
 
@@ -479,7 +511,7 @@ def sample_bed(
     >>> f = lambda x, y: 0.1 * x**3 + x * y + 0.5 * y * y
     >>> closed = np.zeros(x.shape, bool)
     >>> d = nodal_bed_derivatives(f(x, y), closed, 1.0, 1.0)
-    >>> hcell = hermite_cells(f(x, y), d[0], d[1], closed, 1.0, 1.0)
+    >>> hcell = hermite_cells(f(x, y), d[0], d[1], d[3], closed, 1.0, 1.0)
     >>> out, flag = sample_bed(np.array([4.3]), np.array([4.6]), 0.0, 0.0, 1.0, 1.0,
     ...                        f(x, y), *d, closed, hcell)
     >>> bool(np.isclose(out[0, 0], f(4.3, 4.6))), bool(np.isclose(out[1, 0], 0.3 * 4.3**2 + 4.6))
