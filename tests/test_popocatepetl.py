@@ -75,7 +75,7 @@ def test_full_run_volumes_and_peclet(full_run):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="measured 12.35 km at 20 m and 12.21 km at 30 m spacing")
+@pytest.mark.xfail(strict=True, reason="measured 11.35 km at 20 m and 10.99 km at 30 m spacing")
 def test_full_run_runout_14_km(full_run):
     assert 12_600.0 <= full_run.summary["runout_m"] <= 15_400.0
 
@@ -97,7 +97,7 @@ def test_full_run_water_front_leads_and_front_is_water(full_run):
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="measured: runout 12,350 m at V_T = 15 mm/s and 12,364 m at 150 mm/s (the solid front"
+    reason="measured: runout 11,354 m at V_T = 15 mm/s and 11,368 m at 150 mm/s (the solid front"
     " is set by the 11 deg friction on the synthetic gorge; the phases barely separate either way)",
 )
 def test_full_run_runout_decreases_with_terminal_velocity(full_run):
