@@ -88,6 +88,14 @@ def wrap(x, xmin, period):
         x[k] = xmin + (x[k] - xmin) - period * math.floor((x[k] - xmin) / period)
 
 
+@njit(cache=True, inline="always")
+def _spline_shape(q):
+    """Unnormalised cubic spline f(q) and df/dq for 0 <= q < 2 (the kernel's shape)."""
+    if q < 1.0:
+        return 1.0 - 1.5 * q * q + 0.75 * q * q * q, -3.0 * q + 2.25 * q * q
+    return 0.25 * (2.0 - q) ** 3, -0.75 * (2.0 - q) ** 2
+
+
 @njit(cache=True, parallel=True)
 def _wall_fraction_1d(px, py, ell, x0, y0, dx, dy, closed, wall_dist, gam, gx, ag):
     """1-D branch of :func:`wall_kernel_fraction` (results written in place)."""
@@ -113,12 +121,7 @@ def _wall_fraction_1d(px, py, ell, x0, y0, dx, dy, closed, wall_dist, gam, gx, a
             q = rr / lk
             if q >= 2.0:
                 continue
-            if q < 1.0:
-                w = 1.0 - 1.5 * q * q + 0.75 * q * q * q
-                dw = -3.0 * q + 2.25 * q * q
-            else:
-                w = 0.25 * (2.0 - q) ** 3
-                dw = -0.75 * (2.0 - q) ** 2
+            w, dw = _spline_shape(q)
             tot += w
             if closed[jj, min(max(i, 0), nx - 1)]:
                 any_closed = True
@@ -203,12 +206,7 @@ def wall_kernel_fraction(px, py, ell, x0, y0, dx, dy, closed, wall_dist, dim):
                 q = rr / lk
                 if q >= 2.0:
                     continue
-                if q < 1.0:
-                    w = 1.0 - 1.5 * q * q + 0.75 * q * q * q
-                    dw = -3.0 * q + 2.25 * q * q
-                else:
-                    w = 0.25 * (2.0 - q) ** 3
-                    dw = -0.75 * (2.0 - q) ** 2
+                w, dw = _spline_shape(q)
                 tot += w
                 if closed[min(max(j, 0), ny - 1), min(max(i, 0), nx - 1)]:
                     if rr > 0.0:

@@ -311,6 +311,25 @@ def hermite_cells(z, zx, zy, zxy, closed, dx, dy, perx=False, pery=False):
     return ok
 
 
+@njit(cache=True, inline="always")
+def _axis_cell(f, n, per):
+    """Along one axis: cell index, next index (wrapped if periodic), position in the
+    cell, and whether ``f`` (in node units) was outside the nodes' span (clamped)."""
+    out = False
+    if per:
+        f = f - n * math.floor(f / n)
+        i = min(int(math.floor(f)), n - 1)
+        i1 = (i + 1) % n
+    else:
+        if not (f >= 0.0 and f <= n - 1.0):
+            out = True
+            f = min(max(f, 0.0), n - 1.0)
+        i = min(int(math.floor(f)), n - 2) if n > 1 else 0
+        i1 = min(i + 1, n - 1)
+    t = f - i if (n > 1 or per) else 0.0
+    return i, i1, t, out
+
+
 @njit(cache=True)
 def cell_weights(px, py, x0, y0, dx, dy, ny, nx, closed, perx, pery):
     """Cell of one point, its local coordinates, bilinear weights and flag.
@@ -338,30 +357,10 @@ def cell_weights(px, py, x0, y0, dx, dy, ny, nx, closed, perx, pery):
             fx = 0.0
         if not np.isfinite(fy):
             fy = 0.0
-    if perx:
-        fx = fx - nx * math.floor(fx / nx)
-    elif not (fx >= 0.0 and fx <= nx - 1.0):
+    i, i1, tx, outx = _axis_cell(fx, nx, perx)
+    j, j1, ty, outy = _axis_cell(fy, ny, pery)
+    if outx or outy:
         flag = FLAG_OUTSIDE
-        fx = min(max(fx, 0.0), nx - 1.0)
-    if pery:
-        fy = fy - ny * math.floor(fy / ny)
-    elif not (fy >= 0.0 and fy <= ny - 1.0):
-        flag = FLAG_OUTSIDE
-        fy = min(max(fy, 0.0), ny - 1.0)
-    if perx:
-        i = min(int(math.floor(fx)), nx - 1)
-        i1 = (i + 1) % nx
-    else:
-        i = min(int(math.floor(fx)), nx - 2) if nx > 1 else 0
-        i1 = min(i + 1, nx - 1)
-    if pery:
-        j = min(int(math.floor(fy)), ny - 1)
-        j1 = (j + 1) % ny
-    else:
-        j = min(int(math.floor(fy)), ny - 2) if ny > 1 else 0
-        j1 = min(j + 1, ny - 1)
-    tx = fx - i if (nx > 1 or perx) else 0.0
-    ty = fy - j if (ny > 1 or pery) else 0.0
     w00 = (1.0 - tx) * (1.0 - ty)
     w10 = tx * (1.0 - ty)
     w01 = (1.0 - tx) * ty
@@ -426,13 +425,17 @@ def _hermite(t):
 
 
 @njit(cache=True)
-def _corner(f, fx, fy, fxy, hx, gx, dhx, dgx, hy, gy, dhy, dgy):
+def _corner(z, zx, zy, zxy, jj, ii, zr, dx, dy, hx, gx, dhx, dgx, hy, gy, dhy, dgy):
     """One corner's share of the patch value and of its t-derivatives.
 
-    ``f, fx, fy, fxy`` are the corner's value and scaled slopes (times dx, dy,
-    dx dy); ``h, g`` its value and slope bases along each axis, ``dh, dg``
-    their derivatives.
+    The corner is node (jj, ii), its value taken relative to ``zr`` and its slopes
+    scaled by dx, dy, dx dy; ``h, g`` are its value and slope bases along each
+    axis, ``dh, dg`` their derivatives.
     """
+    f = z[jj, ii] - zr
+    fx = zx[jj, ii] * dx
+    fy = zy[jj, ii] * dy
+    fxy = zxy[jj, ii] * dx * dy
     val = f * hx * hy + fx * gx * hy + fy * hx * gy + fxy * gx * gy
     dtx = f * dhx * hy + fx * dgx * hy + fy * dhx * gy + fxy * dgx * gy
     dty = f * hx * dhy + fx * gx * dhy + fy * hx * dgy + fxy * gx * dgy
@@ -444,26 +447,14 @@ def _bicubic(z, zx, zy, zxy, j, i, j1, i1, tx, ty, dx, dy):
     """Value and gradient at (tx, ty) of the bicubic Hermite patch on one cell."""
     a0, a1, ag0, ag1, da0, da1, dag0, dag1 = _hermite(tx)
     b0, b1, bg0, bg1, db0, db1, dbg0, dbg1 = _hermite(ty)
-    sxy = dx * dy
     # values relative to the first corner: the value bases sum to one and their
     # derivatives to zero, so this is exact and keeps round-off at the slope's scale
     zr = z[j, i]
-    v00, x00, y00 = _corner(
-        0.0, zx[j, i] * dx, zy[j, i] * dy, zxy[j, i] * sxy,
-        a0, ag0, da0, dag0, b0, bg0, db0, dbg0,
-    )  # fmt: skip
-    v10, x10, y10 = _corner(
-        z[j, i1] - zr, zx[j, i1] * dx, zy[j, i1] * dy, zxy[j, i1] * sxy,
-        a1, ag1, da1, dag1, b0, bg0, db0, dbg0,
-    )  # fmt: skip
-    v01, x01, y01 = _corner(
-        z[j1, i] - zr, zx[j1, i] * dx, zy[j1, i] * dy, zxy[j1, i] * sxy,
-        a0, ag0, da0, dag0, b1, bg1, db1, dbg1,
-    )  # fmt: skip
-    v11, x11, y11 = _corner(
-        z[j1, i1] - zr, zx[j1, i1] * dx, zy[j1, i1] * dy, zxy[j1, i1] * sxy,
-        a1, ag1, da1, dag1, b1, bg1, db1, dbg1,
-    )  # fmt: skip
+    d = (z, zx, zy, zxy)
+    v00, x00, y00 = _corner(*d, j, i, zr, dx, dy, a0, ag0, da0, dag0, b0, bg0, db0, dbg0)
+    v10, x10, y10 = _corner(*d, j, i1, zr, dx, dy, a1, ag1, da1, dag1, b0, bg0, db0, dbg0)
+    v01, x01, y01 = _corner(*d, j1, i, zr, dx, dy, a0, ag0, da0, dag0, b1, bg1, db1, dbg1)
+    v11, x11, y11 = _corner(*d, j1, i1, zr, dx, dy, a1, ag1, da1, dag1, b1, bg1, db1, dbg1)
     val = zr + (v00 + v10 + v01 + v11)
     return val, (x00 + x10 + x01 + x11) / dx, (y00 + y10 + y01 + y11) / dy
 
