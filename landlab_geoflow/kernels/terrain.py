@@ -23,7 +23,11 @@ stays at rest, model-spec V11; a bilinear interpolation of nodal gradients is no
 a gradient and is not well balanced). The Hessian (used only in the curvature
 term of g_eff) is the bilinear interpolation of the nodal second differences.
 In a cell with a closed corner every quantity falls back to the bilinear
-interpolation over the open corners.
+interpolation over the open corners; elevation and gradient also fall back to
+bilinear in cells that :func:`hermite_cells` rejects (next to a kink of the
+curvature where the patch's slope would overshoot, or where the patch leaves
+its corners' elevation range, which also happens where a true peak or pit lies
+inside a cell rather than at a node).
 
 Sampling flags
 --------------
