@@ -6,9 +6,13 @@ central gate at ``-0.8 <= x <= 0``, then the channel (3.6 m wide, 0.02 m of
 water at rest; the reservoir water fills the gate opening up to the gate at
 x = 0). Cross sections of reservoir and channel are trapezoidal: the bed rises
 0.155 m over the outer 0.34 m on each side. A 0.8 m x 0.4 m building
-stands in the channel, rotated 64 degrees; its corner b1 is 1.75 m from the
-right-bank wall (y = -0.05 m) and its corner b2 at x = 3.44 m (our reading of
-the sketch's dimension lines). Manning n = 0.01 s m^-1/3. The channel is cut at
+stands in the channel, rotated 64 degrees; its upstream corner b1 is 3.44 m
+downstream of the gate and 1.75 m from the right-bank wall, at (3.44, -0.05) m.
+(Both of the sketch's dimension lines end at b1. Sessions before 2026-12-15 put
+the corner b2 at x = 3.44 m, 0.36 m too far upstream; the measured surface
+velocity fields confirm b1: inside this footprint the median measured speed is
+0.07-0.10 m/s at 1-15 s, against 0.3-0.6 m/s in the strip the old footprint
+added.) Manning n = 0.01 s m^-1/3. The channel is cut at
 ``channel_length`` (default 12 m) with an open end: the measured 30 s are not
 influenced by the downstream weir 28 m away, and the flow that leaves is
 tallied by the flow component. The origin is the gate centre, as for the gauges.
@@ -39,8 +43,8 @@ def building_corners():
     a = math.radians(64.0)
     long_side = 0.8 * np.array([math.cos(a), math.sin(a)])
     short_side = 0.4 * np.array([math.cos(a - math.pi / 2), math.sin(a - math.pi / 2)])
-    b2 = np.array([3.44, -0.05 + short_side[1]])
-    b1 = b2 - short_side
+    b1 = np.array([3.44, -0.05])
+    b2 = b1 + short_side
     return np.array([b1, b2, b2 + long_side, b1 + long_side])
 
 
