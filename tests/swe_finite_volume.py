@@ -40,7 +40,7 @@ def _hll(hl, ul, vl, hr, ur, vr, g):
     qr = (hr, hr * ur, hr * vr)
     width = np.where(sr - sl > 1e-12, sr - sl, 1.0)
     out = []
-    for a, b, qa, qb in zip(fl, fr, ql, qr):
+    for a, b, qa, qb in zip(fl, fr, ql, qr, strict=True):
         star = (sr * a - sl * b + sl * sr * (qb - qa)) / width
         flux = np.where(sl >= 0.0, a, np.where(sr <= 0.0, b, star))
         out.append(np.where(dry_l & dry_r, 0.0, flux))
