@@ -16,6 +16,14 @@ SHORT = {
     "run.output_times": ["0 s", "25 s", "600 s"],
     "run.stop": "end_time",
 }
+FULL = {
+    "run.stop": "end_time",
+    "run.end_time": "1800 s",
+    "run.output_times": ["0 s", "25 s", "500 s", "1000 s", "1500 s", "1800 s"],
+}
+# How far the runout moves when only the time-step sequence changes (cfl 0.28 / 0.30 / 0.32 at
+# V_T = 15 mm/s: 11,336 / 11,390 / 11,271 m, measured 2026-12-15): a smaller change is not a trend.
+RUNOUT_NOISE_M = 120.0
 
 
 def test_config_carries_the_papers_data():
@@ -58,13 +66,7 @@ def test_short_run_peclet_number_in_the_flow_body(short_run):
 
 @pytest.fixture(scope="module")
 def full_run():
-    return popocatepetl(
-        {
-            "run.stop": "end_time",
-            "run.end_time": "1800 s",
-            "run.output_times": ["0 s", "25 s", "500 s", "1000 s", "1500 s", "1800 s"],
-        }
-    )
+    return popocatepetl(FULL)
 
 
 @pytest.mark.slow
@@ -75,7 +77,7 @@ def test_full_run_volumes_and_peclet(full_run):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="measured 11.35 km at 20 m and 10.99 km at 30 m spacing")
+@pytest.mark.xfail(strict=True, reason="measured 11.39 km at 20 m and 11.00 km at 30 m spacing")
 def test_full_run_runout_14_km(full_run):
     assert 12_600.0 <= full_run.summary["runout_m"] <= 15_400.0
 
@@ -97,9 +99,11 @@ def test_full_run_water_front_leads_and_front_is_water(full_run):
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="measured: runout 11,354 m at V_T = 15 mm/s and 11,368 m at 150 mm/s (the solid front"
-    " is set by the 11 deg friction on the synthetic gorge; the phases barely separate either way)",
+    reason="measured: runout 11,390 m at V_T = 15 mm/s, 11,354 m at 150 mm/s and 11,463 m at 1500"
+    " mm/s, all within the 120 m the runout moves with the time-step sequence alone (the solid"
+    " front is set by the 11 deg friction on the synthetic gorge; the phases barely separate"
+    " either way)",
 )
 def test_full_run_runout_decreases_with_terminal_velocity(full_run):
-    faster = popocatepetl({"material.terminal_velocity": "150 mm/s"})
-    assert faster.summary["runout_m"] < full_run.summary["runout_m"]
+    faster = popocatepetl(dict(FULL, **{"material.terminal_velocity": "150 mm/s"}))
+    assert faster.summary["runout_m"] < full_run.summary["runout_m"] - RUNOUT_NOISE_M
