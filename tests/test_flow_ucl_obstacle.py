@@ -97,7 +97,7 @@ def test_ucl_agrees_with_finite_volume_solution(ucl_run, fv_run, capsys):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="blocked by the data: simulated fronts 0.55-0.9 s after the"
+@pytest.mark.xfail(strict=True, reason="blocked by the data: simulated fronts 0.6-0.9 s after the"
                    " measured ones; an independent finite-volume solution (converged to 0.05 s at"
                    " dx 0.025 m) and SWALS arrive as late; the measured arrivals precede even the"
                    " frictionless 1-D Stoker bore (docs/flow.md)")  # fmt: skip
