@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 from landlab import RasterModelGrid
+from scipy.optimize import brentq
 
 from landlab_geoflow.flow import SPHTwoPhaseFlow
 
@@ -43,6 +44,27 @@ def ritter_exact(x, t, h0=1.0):
     h = np.where(xi < -c0, h0, np.where(xi <= 2 * c0, (2 * c0 - xi) ** 2 / (9 * G), 0.0))
     u = np.where(xi < -c0, 0.0, np.where(xi <= 2 * c0, 2.0 / 3.0 * (c0 + xi), 0.0))
     return h, u
+
+
+def stoker_state(hl, hr):
+    """Intermediate depth, velocity and shock speed of the wet-bed dam break."""
+    cl = math.sqrt(G * hl)
+
+    def res(hm):
+        return 2 * (cl - math.sqrt(G * hm)) - (hm - hr) * math.sqrt(G * (hm + hr) / (2 * hm * hr))
+
+    hm = brentq(res, hr * (1 + 1e-9), hl)
+    um = 2 * (cl - math.sqrt(G * hm))
+    return hm, um, hm * um / (hm - hr)
+
+
+def stoker_exact(x, t, hl, hr):
+    """Depth of Stoker's wet-bed dam break (flat, frictionless bed, dam at x = 0)."""
+    hm, um, s = stoker_state(hl, hr)
+    cl = math.sqrt(G * hl)
+    xi = np.asarray(x) / t
+    fan = (2 * cl - xi) ** 2 / (9 * G)
+    return np.select([xi < -cl, xi < um - math.sqrt(G * hm), xi < s], [hl, fan, hm], default=hr)
 
 
 def total_height(flow, x, y):

@@ -74,7 +74,6 @@ def _face_fluxes(h, un, ut, z, wet_cell, g):
     hrs = np.maximum(0.0, hr + zr - zf)
     f0, f1, f2 = _hll(hls, ul, vl, hrs, ur, vr, g)
     closed_face = ~ol & ~orr
-    f0, f1, f2 = (np.where(closed_face, 0.0, f) for f in (f0, f1, f2))
     left = (f0, f1 + 0.5 * g * (hl * hl - hls * hls), f2)
     right = (f0, f1 + 0.5 * g * (hr * hr - hrs * hrs), f2)
     left = tuple(np.where(closed_face, 0.0, f) for f in left)
@@ -108,7 +107,6 @@ class ShallowWaterFV:
         self.hp = np.where(closed, 0.0, np.pad(np.asarray(h, dtype=float), 1))
         self.qxp = np.zeros_like(self.hp)
         self.qyp = np.zeros_like(self.hp)
-        self.closed = closed
         self.outflow = np.pad(np.asarray(outflow, dtype=bool), 1) & ~closed
         self.open = ~closed
         self.update = self.open & ~self.outflow

@@ -4,24 +4,10 @@ import math
 
 import numpy as np
 import pytest
+from flow_cases import G, stoker_exact, stoker_state
 from landlab import RasterModelGrid
-from scipy.optimize import brentq
 
 from landlab_geoflow.flow import SPHTwoPhaseFlow
-
-G = 9.81
-
-
-def stoker_state(hl, hr):
-    """Intermediate depth, velocity and shock speed of the wet-bed dam break."""
-    cl = math.sqrt(G * hl)
-
-    def res(hm):
-        return 2 * (cl - math.sqrt(G * hm)) - (hm - hr) * math.sqrt(G * (hm + hr) / (2 * hm * hr))
-
-    hm = brentq(res, hr * (1 + 1e-9), hl)
-    um = 2 * (cl - math.sqrt(G * hm))
-    return hm, um, hm * um / (hm - hr)
 
 
 def test_stoker_reference_numbers():
@@ -51,11 +37,5 @@ def test_stoker_with_artificial_viscosity(hr):
     assert h[plateau].mean() == pytest.approx(hm, rel=0.03)
     shock = xs[np.flatnonzero(h >= 0.5 * (hm + hr))[-1]]
     assert shock == pytest.approx(s * t, rel=0.03)
-    c0, xi = math.sqrt(G), xs / t
-    he = np.where(
-        xi < -c0,
-        1.0,
-        np.where(xi < um - math.sqrt(G * hm), (2 * c0 - xi) ** 2 / (9 * G),
-                 np.where(xi < s, hm, hr)),
-    )  # fmt: skip
+    he = stoker_exact(xs, t, 1.0, hr)
     assert np.sum(np.abs(h - he)) / np.sum(he) <= 0.05

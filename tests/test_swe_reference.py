@@ -6,26 +6,11 @@ banks, dam and building (exactly at rest), with mass conserved to round-off.
 
 import numpy as np
 import pytest
+from flow_cases import stoker_exact, stoker_state
 from landlab import NodeStatus
-from scipy.optimize import brentq
 from swe_finite_volume import ShallowWaterFV, sample_bilinear
 
 from landlab_geoflow.cases.ucl_obstacle import ucl_obstacle_grid
-
-G = 9.81
-
-
-def _stoker(hl, hr):
-    """Plateau depth and bore speed of Stoker's dam break (frictionless, flat bed)."""
-    cl = np.sqrt(G * hl)
-
-    def mismatch(hm):
-        um = 2.0 * (cl - np.sqrt(G * hm))
-        return um - (hm - hr) * np.sqrt(0.5 * G * (hm + hr) / (hm * hr))
-
-    hm = brentq(mismatch, hr * (1 + 1e-9), hl * (1 - 1e-9))
-    um = 2.0 * (cl - np.sqrt(G * hm))
-    return hm, um * hm / (hm - hr)
 
 
 def _strip(dx, hl, hr):
@@ -39,7 +24,7 @@ def _strip(dx, hl, hr):
 
 def test_stoker_bore_and_plateau():
     hl, hr = 0.40, 0.02  # the UCL depths
-    hm, speed = _stoker(hl, hr)
+    hm, _, speed = stoker_state(hl, hr)
     x, fv = _strip(0.02, hl, hr)
     v0 = fv.volume()
     fv.run_until(2.0)
@@ -51,21 +36,13 @@ def test_stoker_bore_and_plateau():
     assert fv.volume() == pytest.approx(v0, rel=1e-13)
 
 
-def _stoker_profile(x, t, hl, hr):
-    hm, speed = _stoker(hl, hr)
-    cl, cm = np.sqrt(G * hl), np.sqrt(G * hm)
-    um = 2.0 * (cl - cm)
-    fan = (2.0 * cl - x / t) ** 2 / (9.0 * G)
-    return np.select([x < -cl * t, x < (um - cm) * t, x < speed * t], [hl, fan, hm], default=hr)
-
-
 def test_dam_break_converges():
     hl, hr = 0.40, 0.02
     errors = []
     for dx in (0.04, 0.02, 0.01):
         x, fv = _strip(dx, hl, hr)
         fv.run_until(1.0)
-        errors.append(np.mean(np.abs(fv.h[1] - _stoker_profile(x, 1.0, hl, hr))))
+        errors.append(np.mean(np.abs(fv.h[1] - stoker_exact(x, 1.0, hl, hr))))
     orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
     assert np.all(orders > 0.6), (errors, orders)
 
