@@ -83,6 +83,12 @@ def build_parser() -> argparse.ArgumentParser:
         default="auto",
         help="progress bar on stderr (auto: only on a terminal)",
     )
+    run.add_argument(
+        "--threads",
+        type=int,
+        metavar="N",
+        help="numba threads for this run (default: all cores; 1 for ensembles of processes)",
+    )
     val = sub.add_parser("validate", parents=[common], help="check a config without running")
     source(val)
     sub.add_parser("cases", parents=[common], help="list the built-in cases")
@@ -147,6 +153,12 @@ def _cmd_run(args, argv) -> int:
     from .model_setup import check_components, prepare_inputs, run_config
     from .run_folder import check_out_dir, summary_text, write_run_folder
 
+    from .threads import check_threads
+
+    try:
+        threads = check_threads(args.threads)
+    except ValueError as e:
+        raise InputError(f"--threads: {e}") from None
     cfg = _load(args)
     out = args.out if args.out is not None else Path("runs") / cfg.name
     try:
@@ -156,7 +168,7 @@ def _cmd_run(args, argv) -> int:
     inputs = prepare_inputs(cfg)
     check_components(cfg)
     progress = {"auto": None, "on": True, "off": False}[args.progress]
-    result = run_config(cfg, inputs, progress=progress)
+    result = run_config(cfg, inputs, progress=progress, threads=threads)
     try:
         folder = write_run_folder(
             out, result, cfg, inputs.georef, command=["geoflow", *argv], overwrite=args.overwrite

@@ -197,7 +197,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "cfl": Key("number", 0.3, lo=0.0, hi=1.0, lo_open=True, doc="Courant number"),
         "artificial_viscosity": Key("number", 1.0, lo=0.0, doc="Lax-Friedrichs coefficient"),
         "max_time_step": Key("time", 1.0, lo=0.0, lo_open=True, doc="upper bound of dt"),
-        "time_scheme": Key("str", "rk4", choices=("rk4", "rk2")),
+        "time_scheme": Key("str", "verlet", choices=("verlet", "rk4", "rk2")),
         "pressure_gravity": Key("str", "bed_normal", choices=("bed_normal", "vertical")),
         "wall_correction": Key("bool", True),
         "gravity": Key("acceleration", 9.81, lo=0.0, lo_open=True),

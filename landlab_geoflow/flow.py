@@ -255,7 +255,7 @@ class SPHTwoPhaseFlow(Component):
         bed_slope_angle=None,
         arrival_depth=0.01,
         max_time_step=1.0,
-        time_scheme="rk4",
+        time_scheme="verlet",
         dimension=2,
         pressure_gravity="bed_normal",
         wall_correction=True,
@@ -298,8 +298,8 @@ class SPHTwoPhaseFlow(Component):
             raise ValueError("artificial_viscosity must be >= 0")
         self._arrival_depth = _positive("arrival_depth", arrival_depth)
         self._max_dt = _positive("max_time_step", max_time_step)
-        if time_scheme not in ("rk4", "rk2"):
-            raise ValueError(f"time_scheme must be 'rk4' or 'rk2', got {time_scheme!r}")
+        if time_scheme not in ("verlet", "rk4", "rk2"):
+            raise ValueError(f"time_scheme must be 'verlet', 'rk4' or 'rk2', got {time_scheme!r}")
         self._scheme = time_scheme
         if bed_slope_angle is None:
             self._slope = None
@@ -356,6 +356,7 @@ class SPHTwoPhaseFlow(Component):
         self._particle_steps = 0
         self._cache = None
         self._stale = False  # forces to re-evaluate (pore pressure or velocity were set)
+        self._velocity_set = False
         self._timings = dict(neighbours=0.0, summation=0.0, forces=0.0, interaction=0.0)
         self.initialize_output_fields()
         self.grid.at_node["debris_flow__arrival_time"].fill(np.nan)
@@ -564,6 +565,7 @@ class SPHTwoPhaseFlow(Component):
         p.vx = np.ascontiguousarray(vx, dtype=np.float64).copy()
         p.vy = np.ascontiguousarray(vy, dtype=np.float64).copy()
         self._stale = True
+        self._velocity_set = True  # the bed-normal gravity's curvature term changes
 
     def remove_water(self, volume):
         """Take ``volume`` (m3, one value per current water particle) out of the water.
@@ -618,18 +620,56 @@ class SPHTwoPhaseFlow(Component):
 
     # -------------------------------------------------------------- stepping
     def calc_time_step(self) -> float:
-        """Stable time step: ``cfl * min l / (sqrt(g_n h) + |V|)`` over both phases (s)."""
-        if self._s.size + self._w.size == 0:
-            return self._max_dt
-        dt = self._max_dt
-        for key, p in (("s", self._s), ("w", self._w)):
-            if p.size == 0:
+        """Stable time step (s): the smallest over both phases' particles of
+        ``cfl * min(l / (sqrt(g_n h) + u), dx / |V|)``.
+
+        ``u`` is the largest normal relative speed of a particle and its neighbours
+        (compression), ``|V|`` the particle's speed along the bed and ``dx`` the grid
+        spacing (no particle crosses more than ``cfl`` of a bed cell per step). The
+        absolute speed does not enter the SPH term: a translating column needs no
+        shorter step, only its neighbours' approach does.
+        """
+        if self._stale:
+            self._refresh_cache()
+        return min(self._max_dt, self.time_step_limiter()["dt"])
+
+    def time_step_limiter(self) -> dict:
+        """The particle that sets :meth:`calc_time_step` and the term that does.
+
+        Returns
+        -------
+        dict
+            ``dt`` (s, before ``max_time_step``), ``phase`` ("solid"/"water"),
+            ``index`` (current array index), ``id`` (persistent id), ``term``
+            ("sph": wave speed plus compression, or "terrain": bed cells per step),
+            ``smoothing_length``, ``wave_speed``, ``compression_speed`` and
+            ``speed`` (m/s) of that particle.
+        """
+        best = dict(dt=math.inf, phase=None, index=-1, id=-1, term=None, smoothing_length=0.0,
+                    wave_speed=0.0, compression_speed=0.0, speed=0.0)  # fmt: skip
+        for key, p, ids in (("s", self._s, self._sid), ("w", self._w, self._wid)):
+            c = self._cache[key] if p.size else None
+            if c is None:
                 continue
-            c = self._cache[key]
             speed = np.sqrt(p.vx**2 + p.vy**2) * c["sf"]
             wave = np.sqrt(np.maximum(c["g_n"] * c["h"], 0.0))
-            dt = min(dt, float(self._cfl * np.min(c["ell"] / (wave + speed + 1e-12))))
-        return dt
+            dt_sph = self._cfl * c["ell"] / (wave + c["umax"] + 1e-12)
+            dt_bed = self._cfl * self._grid.dx / (speed + 1e-12)
+            dt_i = np.minimum(dt_sph, dt_bed)
+            i = int(np.argmin(dt_i))
+            if dt_i[i] < best["dt"]:
+                best = dict(
+                    dt=float(dt_i[i]),
+                    phase="solid" if key == "s" else "water",
+                    index=i,
+                    id=int(ids[i]),
+                    term="sph" if dt_sph[i] <= dt_bed[i] else "terrain",
+                    smoothing_length=float(c["ell"][i]),
+                    wave_speed=float(wave[i]),
+                    compression_speed=float(c["umax"][i]),
+                    speed=float(speed[i]),
+                )
+        return best
 
     def run_one_step(self, dt):
         """Advance by ``dt`` seconds, sub-stepping at the stable step; returns ``dt``."""
@@ -803,6 +843,7 @@ class SPHTwoPhaseFlow(Component):
         lists=None,
         fixed=None,
         walls=None,
+        reuse=None,
     ):
         """All explicit accelerations and per-particle data at one stage.
 
@@ -810,7 +851,9 @@ class SPHTwoPhaseFlow(Component):
         skin); they are reused while no particle has moved more than the skin allows,
         else rebuilt. ``fixed`` (the grad-h factors of both phases) keeps the given
         heights and smoothing lengths instead of iterating them (a refresh after a
-        change of closure, pore pressure or velocity at fixed positions).
+        change of closure, pore pressure or velocity at fixed positions); ``reuse``
+        (a previous evaluation at the same positions and lengths) supplies the cross
+        heights and, unless ``reuse["velocity_changed"]``, the bed data.
         """
         s, w = self._s, self._w
         data = {}
@@ -889,7 +932,10 @@ class SPHTwoPhaseFlow(Component):
                 )
                 ss, ww, sw, ws = lists["ss"], lists["ww"], lists["sw"], lists["ws"]
                 los, his, low, hiw = lists["los"], lists["his"], lists["low"], lists["hiw"]
-        if s.size and w.size:
+        if reuse is not None:  # same positions and lengths: the same cross heights
+            hw_at_s = reuse["s"]["hcross"] if s.size else e
+            hs_at_w = reuse["w"]["hcross"] if w.size else e
+        elif s.size and w.size:
             with self._tick("summation"):
                 hw_at_s = cross_height(
                     sw[0], sw[1], xs, kys, ells, xw, kyw, self._km(w), ellw, *per
@@ -900,8 +946,8 @@ class SPHTwoPhaseFlow(Component):
         else:
             hw_at_s = np.zeros(s.size)
             hs_at_w = np.zeros(w.size)
-        # kernel truncation at walls: cross heights over the open part of the support
-        hw_at_s, hs_at_w = hw_at_s / gam_s, hs_at_w / gam_w
+        if reuse is None:  # kernel truncation at walls: over the open part of the support
+            hw_at_s, hs_at_w = hw_at_s / gam_s, hs_at_w / gam_w
         tl, nmin, sr = self._two_layer, self._n_min, self._s_r
         for key, p, x, y, ky, vx, vy, hp, ell, om, hc, pairs_cross, wall in (
             ("s", s, xs, ys, kys, vsx, vsy, hs, ells, oms, hw_at_s, sw, wall_s),
@@ -933,14 +979,17 @@ class SPHTwoPhaseFlow(Component):
                     )[0][:, 0]
                 else:
                     dpm = np.zeros(p.size)
-            bed = self._bed_at(x, y, vx, vy)
+            if reuse is not None and not reuse["velocity_changed"]:
+                bed = {k: reuse[key][k] for k in self._BED_KEYS}
+            else:
+                bed = self._bed_at(x, y, vx, vy)
             pc, fc = pressure_coefficients(
                 key == "s", n, alpha, h, bed["g_n"], dpm, self._rho_s, self._rho_w, sr
             )
             c = np.sqrt(np.maximum(bed["g_n"] * h, 0.0))
             st, ix = ss if key == "s" else ww
             t_force = time.perf_counter()
-            fx, fy = momentum_sum(
+            fx, fy, umax = momentum_sum(
                 st,
                 ix,
                 x,
@@ -1000,6 +1049,7 @@ class SPHTwoPhaseFlow(Component):
                 ax=ax,
                 ay=ay,
                 speed3=speed3,
+                umax=umax,
                 pairs=(st, ix),
                 **bed,
             )
@@ -1021,12 +1071,15 @@ class SPHTwoPhaseFlow(Component):
     _MOVE_FLOOR = 0.05
 
     def _step_bound(self, states):
-        """The next step's CFL estimate from the phases' own heights (s)."""
+        """An upper estimate of the next step from the phases' own heights (s): the
+        criterion of :meth:`calc_time_step` without the compression term."""
         dt = self._max_dt
         for ell, vx, vy, h in states:
             if ell.size:
                 wave = np.sqrt(self._g * np.maximum(h, 0.0))
-                dt = min(dt, float(self._cfl * np.min(ell / (wave + np.hypot(vx, vy) + 1e-12))))
+                sp = np.hypot(vx, vy)
+                dt_i = np.minimum(ell / (wave + 1e-12), self._grid.dx / (sp + 1e-12))
+                dt = min(dt, float(self._cfl * np.min(dt_i)))
         return dt
 
     def _build_lists(self, xs, kys, ells0, xw, kyw, ellw0, vel, heights, skins=None):
@@ -1048,9 +1101,12 @@ class SPHTwoPhaseFlow(Component):
         dt = self._step_bound(
             ((ells0, vel[0], vel[1], heights[0]), (ellw0, vel[2], vel[3], heights[1]))
         )
-        floor = self._MOVE_FLOOR * self._ell0
-        ds = self._MOVE_SAFETY * dt * np.hypot(vel[0], vel[1]) + floor
-        dw = self._MOVE_SAFETY * dt * np.hypot(vel[2], vel[3]) + floor
+        if self._scheme == "verlet":  # lists of one evaluation: no displacement allowance
+            ds, dw = np.zeros(s.size), np.zeros(w.size)
+        else:
+            floor = self._MOVE_FLOOR * self._ell0
+            ds = self._MOVE_SAFETY * dt * np.hypot(vel[0], vel[1]) + floor
+            dw = self._MOVE_SAFETY * dt * np.hypot(vel[2], vel[3]) + floor
         ss = self._pairs(xs, kys, his, xs, kys, his, 2.0, ds, ds) if s.size else None
         ww = self._pairs(xw, kyw, hiw, xw, kyw, hiw, 2.0, dw, dw) if w.size else None
         sw = ws = None
@@ -1075,6 +1131,7 @@ class SPHTwoPhaseFlow(Component):
 
     def _update_cache(self):
         self._stale = False
+        self._velocity_set = False
         s, w = self._s, self._w
         self._cache = self._evaluate(
             s.x,
@@ -1092,9 +1149,12 @@ class SPHTwoPhaseFlow(Component):
         )
         self._store_heights(self._cache)
 
+    _BED_KEYS = ("bx", "by", "bxx", "bxy", "byy", "g_n", "sf")
+
     def _refresh_cache(self):
         """Re-evaluate forces and closure at fixed positions, heights and lengths."""
         self._stale = False
+        velocity_changed, self._velocity_set = self._velocity_set, False
         c = self._cache
         if c is None or (c["s"] is None and c["w"] is None):
             self._update_cache()
@@ -1107,6 +1167,7 @@ class SPHTwoPhaseFlow(Component):
             s.x, s.y, s.vx, s.vy, w.x, w.y, w.vx, w.vy,
             s.height, s.smoothing_length, w.height, w.smoothing_length,
             lists=c["lists"], fixed=(oms, omw), walls=c["walls"],
+            reuse=dict(c, velocity_changed=velocity_changed),
         )  # fmt: skip
 
     def _store_heights(self, data):
@@ -1121,6 +1182,104 @@ class SPHTwoPhaseFlow(Component):
         return d[key]["ax"], d[key]["ay"]
 
     def _step(self, dt):
+        if self._scheme == "verlet":
+            self._step_verlet(dt)
+        else:
+            self._step_rk(dt)
+
+    def _step_verlet(self, dt):
+        """One velocity-Verlet step: one evaluation of the explicit forces per step.
+
+        Positions from the step's initial accelerations ``a0`` with drag and
+        friction integrated exactly (``x1 = x0 + dt vbar(a0)``); the explicit
+        forces ``a1`` at ``x1`` (with the predicted velocities); the velocities
+        from the exact drag/friction solve with the mean ``(a0 + a1) / 2``. Second
+        order; ``a1`` is the next step's ``a0``.
+        """
+        s, w = self._s, self._w
+        ns, nw = s.size, w.size
+        x0 = [s.x.copy(), s.y.copy(), w.x.copy(), w.y.copy()]
+        v0 = [s.vx.copy(), s.vy.copy(), w.vx.copy(), w.vy.copy()]
+        d0 = self._cache
+        f_s = self._friction(d0)
+        a0 = [*self._acc(d0, "s", ns), *self._acc(d0, "w", nw)]
+        with self._tick("interaction"):
+            vs_p, vsb, _, vw_p, vwb, _ = self._interaction(d0, v0, a0, f_s, dt)
+        xn = [x0[0] + dt * vsb[:, 0], x0[1] + dt * vsb[:, 1],
+              x0[2] + dt * vwb[:, 0], x0[3] + dt * vwb[:, 1]]  # fmt: skip
+        vp = [np.ascontiguousarray(vs_p[:, 0]), np.ascontiguousarray(vs_p[:, 1]),
+              np.ascontiguousarray(vw_p[:, 0]), np.ascontiguousarray(vw_p[:, 1])]  # fmt: skip
+        codes, blocked = [], []
+        for k in (0, 2):
+            vx_before, vy_before = vp[k].copy(), vp[k + 1].copy()
+            codes.append(self._walls(x0[k], x0[k + 1], xn[k], xn[k + 1], vp[k], vp[k + 1]))
+            blocked.append(((vp[k] == 0.0) & (vx_before != 0.0),
+                            (vp[k + 1] == 0.0) & (vy_before != 0.0)))  # fmt: skip
+        d1 = self._evaluate(xn[0], xn[1], vp[0], vp[1], xn[2], xn[3], vp[2], vp[3],
+                            d0["s"]["hp"] if ns else s.height,
+                            d0["s"]["ell"] if ns else s.smoothing_length,
+                            d0["w"]["hp"] if nw else w.height,
+                            d0["w"]["ell"] if nw else w.smoothing_length)  # fmt: skip
+        a1 = [*self._acc(d1, "s", ns), *self._acc(d1, "w", nw)]
+        abar = [0.5 * (a0[i] + a1[i]) for i in range(4)]
+        with self._tick("interaction"):
+            vs1, _, _, vw1, _, _ = self._interaction(d0, v0, abar, f_s, dt)
+        for v1, (bx, by) in ((vs1, blocked[0]), (vw1, blocked[1])):
+            v1[bx, 0] = 0.0  # the walls' blocking of the predictor holds for the step
+            v1[by, 1] = 0.0
+        self._particle_steps += ns + nw
+        self._n_steps += 1
+        gone = self._finish_move("s", xn[0], xn[1], vs1, codes[0])
+        gone |= self._finish_move("w", xn[2], xn[3], vw1, codes[1])
+        if self._n_steps % self._SORT_EVERY == 0:
+            self._sort_particles()
+            self._wide_s[:] = False
+            self._wide_w[:] = False
+            gone = True
+        if gone:  # particles left or were re-ordered: evaluate the new arrays
+            self._update_cache()
+        else:
+            self._cache = d1
+            self._store_heights(d1)
+
+    def _walls(self, xo, yo, xn, yn, vx, vy):
+        """Walls (in place) and periodic wrapping of new positions; location codes."""
+        code = enforce_walls(
+            xo, yo, xn, yn, vx, vy, self._x0, self._y0, self._grid.dx, self._grid.dy,
+            self._closed, self._perx, self._pery,
+        )  # fmt: skip
+        wrap(xn, self._xmin, self._period_x)
+        wrap(yn, self._ymin, self._period_y)
+        return code
+
+    def _finish_move(self, key, xn, yn, v1, code):
+        """Store new positions and velocities; remove particles outside (True if any)."""
+        p = self._s if key == "s" else self._w
+        p.x, p.y = xn, yn
+        p.vx = np.ascontiguousarray(v1[:, 0]) if p.size else np.zeros(0)
+        p.vy = np.ascontiguousarray(v1[:, 1]) if p.size else np.zeros(0)
+        return self._remove_outside(key, code == OUTSIDE)
+
+    def _remove_outside(self, key, gone):
+        """Take the particles flagged ``gone`` out (outflow tallies); True if any."""
+        if not gone.any():
+            return False
+        p = self._s if key == "s" else self._w
+        vol = float(p.volume[gone].sum())
+        keep = ~gone
+        if key == "s":
+            self._out_s += vol
+            self._s = p.select(keep)
+            self._sid = self._sid[keep]
+            self._dp_b = self._dp_b[keep]
+            self._dp_mean = self._dp_mean[keep]
+        else:
+            self._out_w += vol
+            self._w = p.select(keep)
+            self._wid = self._wid[keep]
+        return True
+
+    def _step_rk(self, dt):
         s, w = self._s, self._w
         ns, nw = s.size, w.size
         x0 = [s.x.copy(), s.y.copy(), w.x.copy(), w.y.copy()]
@@ -1441,38 +1600,9 @@ class SPHTwoPhaseFlow(Component):
         vy = np.ascontiguousarray(v1[:, 1]) if p.size else np.zeros(0)
         xn = np.ascontiguousarray(xn)
         yn = np.ascontiguousarray(yn)
-        code = enforce_walls(
-            xo,
-            yo,
-            xn,
-            yn,
-            vx,
-            vy,
-            self._x0,
-            self._y0,
-            self._grid.dx,
-            self._grid.dy,
-            self._closed,
-            self._perx,
-            self._pery,
-        )
-        wrap(xn, self._xmin, self._period_x)
-        wrap(yn, self._ymin, self._period_y)
+        code = self._walls(xo, yo, xn, yn, vx, vy)
         p.x, p.y, p.vx, p.vy = xn, yn, vx, vy
-        gone = code == OUTSIDE
-        if gone.any():
-            vol = float(p.volume[gone].sum())
-            keep = ~gone
-            if key == "s":
-                self._out_s += vol
-                self._s = p.select(keep)
-                self._sid = self._sid[keep]
-                self._dp_b = self._dp_b[keep]
-                self._dp_mean = self._dp_mean[keep]
-            else:
-                self._out_w += vol
-                self._w = p.select(keep)
-                self._wid = self._wid[keep]
+        self._remove_outside(key, code == OUTSIDE)
 
     # ---------------------------------------------------------------- output
     _WINDOW_MARGIN = 3  # nodes around the particles' bounding box in the active window

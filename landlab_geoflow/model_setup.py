@@ -580,7 +580,12 @@ def thalweg_distance_at_nodes(grid, thalweg, release_mask) -> np.ndarray:
 
 
 # -------------------------------------------------------------------- run
-def run_config(cfg: RunConfig, inputs: Inputs | None = None, progress: bool | None = None):
+def run_config(
+    cfg: RunConfig,
+    inputs: Inputs | None = None,
+    progress: bool | None = None,
+    threads: int | None = None,
+):
     """Run ``cfg`` to its end time or deposition.
 
     Parameters
@@ -590,6 +595,9 @@ def run_config(cfg: RunConfig, inputs: Inputs | None = None, progress: bool | No
         From :func:`prepare_inputs` (read here when omitted).
     progress : bool or None
         Progress bar (``None``: only when stderr is a terminal).
+    threads : int or None
+        Numba threads for the run (restored afterwards); None: as set (all cores by
+        default). Results do not depend on it.
 
     Returns
     -------
@@ -598,6 +606,15 @@ def run_config(cfg: RunConfig, inputs: Inputs | None = None, progress: bool | No
         plus ``record`` (the :class:`~landlab_geoflow.driver.RunRecord`) and
         ``inputs``.
     """
+    from .threads import numba_threads
+
+    with numba_threads(threads) as n:
+        result = _run(cfg, inputs, progress)
+    result.summary["threads"] = n
+    return result
+
+
+def _run(cfg, inputs, progress):
     from .cases.result import CaseResult
 
     t_setup = time.perf_counter()

@@ -71,10 +71,14 @@ def momentum_sum(start, index, x, y, vx, vy, m, hp, ell, om, p, f, n, sign_n, c,
     Returns
     -------
     ax, ay : ndarray
+    umax : ndarray
+        Largest normal relative speed ``|(v_i - v_j) . r_ij| / r_ij`` over the
+        neighbours within either support (m/s; the time step's compression term).
     """
     nn = x.shape[0]
     ax = np.zeros(nn)
     ay = np.zeros(nn)
+    umax = np.zeros(nn)
     # per-particle factors of the pair terms (no divisions in the pair loop)
     ph2 = np.zeros(nn)
     mh = np.zeros(nn)
@@ -92,6 +96,7 @@ def momentum_sum(start, index, x, y, vx, vy, m, hp, ell, om, p, f, n, sign_n, c,
         sy = 0.0
         gx = 0.0
         gy = 0.0
+        uij = 0.0
         for q in range(start[i], start[i + 1]):
             j = index[q]
             if j == i or hp[j] <= 0.0:
@@ -111,8 +116,11 @@ def momentum_sum(start, index, x, y, vx, vy, m, hp, ell, om, p, f, n, sign_n, c,
             coef = m[j] * (pi_h2 * gi + ph2[j] * gj)
             dn = mh[j] * (n[j] - n[i]) * gb
             visc = 0.0
+            vdotx = (vx[i] - vx[j]) * dx + (vy[i] - vy[j]) * dy
+            un = abs(vdotx) * inv_r
+            if un > uij:
+                uij = un
             if av > 0.0:
-                vdotx = (vx[i] - vx[j]) * dx + (vy[i] - vy[j]) * dy
                 if vdotx < 0.0:
                     mu = lbar * vdotx / (r2 + 0.01 * lbar * lbar)
                     visc = -av * 0.5 * (c[i] + c[j]) * mu / (0.5 * (hp[i] + hp[j]))
@@ -124,7 +132,8 @@ def momentum_sum(start, index, x, y, vx, vy, m, hp, ell, om, p, f, n, sign_n, c,
         fi = f[i] / hp[i]
         ax[i] = -sx + sign_n * fi * gx
         ay[i] = -sy + sign_n * fi * gy
-    return ax, ay
+        umax[i] = uij
+    return ax, ay, umax
 
 
 @njit(cache=True, parallel=True, fastmath=True)

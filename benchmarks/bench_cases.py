@@ -1,0 +1,320 @@
+"""Benchmark of the real cases: cost per particle-step, time step and where the time goes.
+
+For each case: particles per phase, steps, mean and minimum dt and what sets the
+minimum (phase, term, smoothing length, wave, compression and bed-parallel speeds
+of that particle), wall, particle-steps/s, us per particle-step, mean and max
+neighbours per particle (the solid phase's own pair list, sampled every step), and
+the split of the wall time: neighbour lists, SPH sums, forces, interaction, grid
+output, process components (Dewatering, PoreConsolidation, DrainageScreen) and the
+rest (Python overhead of the step, the driver, the time-step report).
+
+Each case runs in its own process, one at a time (two numba-parallel processes on
+the same cores slow each other far more than 2x). ``--compare REV`` also runs every
+case on a git worktree of REV (e.g. ``HEAD~3``), alternating old and new case by
+case, so that both are measured in the same hour on the same machine.
+
+Run (from the repository root, on an idle machine)::
+
+    python benchmarks/bench_cases.py                       # every case, this tree
+    python benchmarks/bench_cases.py --cases popo_20m dam_break_1e4 --compare main~5
+    python benchmarks/bench_cases.py --cases popo_5m --full    # to deposition
+
+Cases (simulated time in brackets; ``--full`` runs the Popocatepetl and Colima cases
+to their deposition stop instead): ``popo_20m`` (100 s), ``popo_10m`` (30 s),
+``popo_5m`` (10 s; 5 m is the paper's resolution), ``colima`` (60 s),
+``dam_break_1e3``, ``dam_break_1e4``, ``dam_break_1e5`` (flat, 2-D, 20 steps after one
+warm-up step), ``avawog`` (dry Coulomb avalanche, 5 s; the AvaFrame side-by-side is
+``benchmarks/vs_avaframe/``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+CASES = {
+    "popo_20m": dict(kind="config", case="popocatepetl", spacing=20.0, end=100.0),
+    "popo_10m": dict(kind="config", case="popocatepetl", spacing=10.0, end=30.0),
+    "popo_5m": dict(kind="config", case="popocatepetl", spacing=5.0, end=10.0),
+    "colima": dict(kind="config", case="colima", spacing=None, end=60.0),
+    "dam_break_1e3": dict(kind="flat", n=1_000, steps=20),
+    "dam_break_1e4": dict(kind="flat", n=10_000, steps=20),
+    "dam_break_1e5": dict(kind="flat", n=100_000, steps=20),
+    "avawog": dict(kind="file", path="benchmarks/vs_avaframe/avawog.toml", spacing=None, end=5.0),
+}
+SPLIT = ("neighbours", "summation", "forces", "interaction", "grid_output", "processes", "rest")
+
+
+# ------------------------------------------------------------------ worker
+def _limiter(flow):
+    """The particle that sets the next time step: the flow's own report where it has
+    one, else the older criterion ``cfl l / (sqrt(g_n h) + |V|)`` from its cache."""
+    if hasattr(flow, "time_step_limiter"):
+        return flow.time_step_limiter()
+    import numpy as np
+
+    best = dict(dt=float("inf"))
+    for key, p in (("s", flow.solid_particles), ("w", flow.water_particles)):
+        c = flow._cache[key] if p.size else None
+        if c is None:
+            continue
+        speed = np.sqrt(p.vx**2 + p.vy**2) * c["sf"]
+        wave = np.sqrt(np.maximum(c["g_n"] * c["h"], 0.0))
+        dt_i = flow._cfl * c["ell"] / (wave + speed + 1e-12)
+        i = int(np.argmin(dt_i))
+        if dt_i[i] < best["dt"]:
+            best = dict(dt=float(dt_i[i]), phase="solid" if key == "s" else "water", index=i,
+                        term="sph(|V|)", smoothing_length=float(c["ell"][i]),
+                        wave_speed=float(wave[i]), compression_speed=None,
+                        speed=float(speed[i]))  # fmt: skip
+    return best
+
+
+def _neighbours(flow):
+    import numpy as np
+
+    c = flow._cache.get("s") or flow._cache.get("w")
+    if c is None:
+        return 0.0, 0
+    start = c["pairs"][0]
+    counts = np.diff(start)
+    return float(counts.mean()) if counts.size else 0.0, int(counts.max()) if counts.size else 0
+
+
+def _timed(obj, name, acc, key):
+    """Wrap ``obj.name`` so that its wall time adds to ``acc[key]``."""
+    fn = getattr(obj, name)
+
+    def wrapper(*a, **k):
+        t0 = time.perf_counter()
+        try:
+            return fn(*a, **k)
+        finally:
+            acc[key] += time.perf_counter() - t0
+
+    setattr(obj, name, wrapper)
+
+
+def _build(spec, threads):
+    """(flow, processes, label) of a case."""
+    if spec["kind"] == "flat":
+        sys.path.insert(0, str(ROOT / "benchmarks"))
+        from bench_dam_break import dam_break
+
+        from landlab_geoflow import SPHTwoPhaseFlow
+
+        flow = SPHTwoPhaseFlow(dam_break(spec["n"]), basal_friction_angle=20.0,
+                               terminal_velocity=5.0)  # fmt: skip
+        return flow, []
+    from landlab_geoflow.config import load_config
+    from landlab_geoflow.model_setup import build_components, prepare_inputs
+
+    overrides = {}
+    if spec.get("spacing"):
+        overrides["numerics.particle_spacing"] = f"{spec['spacing']} m"
+    if spec["kind"] == "config":
+        from landlab_geoflow.cases.registry import case_config_path
+
+        cfg = load_config(case_config_path(spec["case"]), builtin=True, overrides=overrides)
+    else:
+        cfg = load_config(ROOT / spec["path"], overrides=overrides)
+    comps = build_components(cfg, prepare_inputs(cfg).grid)
+    flow = comps.pop("flow")
+    return flow, list(comps.values()), cfg
+
+
+def worker(name, full, threads):
+    import numba
+    import numpy as np
+
+    if threads:
+        numba.set_num_threads(threads)
+    spec = CASES[name]
+    t_setup = time.perf_counter()
+    built = _build(spec, threads)
+    flow, procs = built[0], built[1]
+    setup = time.perf_counter() - t_setup
+    acc = dict(grid_output=0.0, processes=0.0, report=0.0)
+    _timed(flow, "_push_to_grid", acc, "grid_output")
+    for p in procs:
+        _timed(p, "run_one_step", acc, "processes")
+    dts, lim_min, nb_mean, nb_max = [], None, [], 0
+    state = dict(t=flow.elapsed_time)
+
+    def on_step(t):
+        r0 = time.perf_counter()
+        nonlocal lim_min, nb_max
+        dt = t - state["t"]
+        state["t"] = t
+        dts.append(dt)
+        if lim_min is None or dt < lim_min[0]:
+            lim_min = (dt, last["lim"])
+        last["lim"] = _limiter(flow)
+        m, mx = _neighbours(flow)
+        nb_mean.append(m)
+        nb_max = max(nb_max, mx)
+        acc["report"] += time.perf_counter() - r0
+
+    last = dict(lim=_limiter(flow))
+    from landlab_geoflow.driver import run_coupled
+
+    if spec["kind"] == "flat":
+        flow.run_one_step(flow.calc_time_step())  # warm-up step outside the timing
+        state["t"] = flow.elapsed_time
+        t0 = dict(flow.timings)
+        acc.update(grid_output=0.0)
+        ps0 = flow.particle_steps
+        wall0 = time.perf_counter()
+        for _ in range(spec["steps"]):
+            flow.run_one_step(flow.calc_time_step())
+            on_step(flow.elapsed_time)
+        wall = time.perf_counter() - wall0
+        steps, stop = spec["steps"], "steps"
+        split = {k: flow.timings[k] - t0[k] for k in t0}
+        ps = flow.particle_steps - ps0
+    else:
+        cfg = built[2]
+        run = cfg["run"]
+        deposition = full and run["stop"] == "deposition"
+        end = run["end_time"] if full else spec["end"]
+        t0 = dict(flow.timings)
+        ps0 = flow.particle_steps
+        wall0 = time.perf_counter()
+        rec = run_coupled(flow, procs, end_time=end, progress=False, on_step=on_step,
+                          kinetic_energy_fraction=run["kinetic_energy_fraction"]
+                          if deposition else None,
+                          quiet_duration=run["quiet_duration"])  # fmt: skip
+        wall = time.perf_counter() - wall0
+        steps, stop = rec.steps, f"{rec.stop_reason} at {rec.end_time:.1f} s"
+        split = {k: flow.timings[k] - t0[k] for k in t0}
+        ps = flow.particle_steps - ps0
+    wall_net = wall - acc["report"]
+    split["grid_output"] = acc["grid_output"]
+    split["processes"] = acc["processes"]
+    split["rest"] = wall_net - sum(split.values())
+    dts = np.asarray(dts)
+    out = dict(
+        case=name,
+        threads=numba.get_num_threads(),
+        solid_particles=int(flow.solid_particles.size),
+        water_particles=int(flow.water_particles.size),
+        steps=int(steps),
+        stop=stop,
+        simulated_s=float(flow.elapsed_time),
+        dt_mean=float(dts.mean()) if dts.size else 0.0,
+        dt_min=float(dts.min()) if dts.size else 0.0,
+        dt_min_set_by=lim_min[1] if lim_min else None,
+        setup_s=setup,
+        wall_s=wall_net,
+        particle_steps=int(ps),
+        particle_steps_per_s=ps / wall_net if wall_net > 0 else 0.0,
+        us_per_particle_step=1e6 * wall_net / ps if ps else 0.0,
+        neighbours_mean=float(np.mean(nb_mean)) if nb_mean else 0.0,
+        neighbours_max=int(nb_max),
+        split_s={k: float(split[k]) for k in SPLIT if k in split},
+    )
+    if spec["kind"] != "flat":
+        out["runout_m_or_extent"] = _extent(flow, built[2])
+    print("RESULT " + json.dumps(out))
+
+
+def _extent(flow, cfg):
+    """Runout along the thalweg where the case has one, else the deposit's length."""
+    from landlab_geoflow.model_setup import prepare_inputs, runout_distance
+
+    inp = prepare_inputs(cfg)
+    g = flow.grid
+    thr = cfg.get("runout.depth_threshold")
+    return float(runout_distance(g, g.at_node["debris_flow__maximum_depth"], inp.release_mask,
+                                 thr, inp.thalweg))  # fmt: skip
+
+
+# ------------------------------------------------------------------ parent
+def run_case(tree: Path, name: str, full: bool, threads: int | None, timeout: float) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", name]
+    if full:
+        cmd.append("--full")
+    if threads:
+        cmd += ["--threads", str(threads)]
+    try:
+        proc = subprocess.run(cmd, cwd=tree, env=env, capture_output=True, text=True,
+                              timeout=timeout)  # fmt: skip
+    except subprocess.TimeoutExpired:
+        return dict(case=name, error=f"timed out after {timeout:.0f} s")
+    for line in proc.stdout.splitlines():
+        if line.startswith("RESULT "):
+            return json.loads(line[7:])
+    return dict(case=name, error=(proc.stderr or proc.stdout).strip().splitlines()[-1:])
+
+
+def fmt(r: dict, label: str) -> str:
+    if "error" in r:
+        return f"{label:<6}{r['case']:<15} ERROR {r['error']}"
+    sp = r["split_s"]
+    w = r["wall_s"]
+    split = "/".join(f"{100 * sp.get(k, 0.0) / w:.0f}" for k in SPLIT)
+    lim = r.get("dt_min_set_by") or {}
+    who = f"{lim.get('phase', '?')}:{lim.get('term', '?')}"
+    return (f"{label:<6}{r['case']:<15}{r['solid_particles']:>7d}{r['water_particles']:>7d}"
+            f"{r['steps']:>7d}{r['simulated_s']:>8.1f}{r['dt_mean']:>9.4f}{r['dt_min']:>9.4f}"
+            f" {who:<14}{w:>8.1f}{r['particle_steps_per_s']:>10.3e}"
+            f"{r['us_per_particle_step']:>8.2f}{r['neighbours_mean']:>6.1f}"
+            f"{r['neighbours_max']:>5d}  {split}")  # fmt: skip
+
+
+HEADER = (f"{'tree':<6}{'case':<15}{'solid':>7}{'water':>7}{'steps':>7}{'sim s':>8}"
+          f"{'dt mean':>9}{'dt min':>9} {'min set by':<14}{'wall s':>8}{'p-steps/s':>10}"
+          f"{'us/p-s':>8}{'nb':>6}{'nbmax':>5}  split % ({'/'.join(SPLIT)})")  # fmt: skip
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cases", nargs="*", default=list(CASES), choices=list(CASES))
+    ap.add_argument("--compare", metavar="REV", help="also run a git worktree of REV")
+    ap.add_argument("--full", action="store_true", help="real cases to deposition")
+    ap.add_argument("--threads", type=int, default=None, help="numba threads (default all)")
+    ap.add_argument("--timeout", type=float, default=3600.0, help="per case and tree (s)")
+    ap.add_argument("--json", metavar="FILE", help="also write every result to FILE")
+    ap.add_argument("--worker", help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.worker:
+        worker(args.worker, args.full, args.threads)
+        return
+    trees = [("new", ROOT)]
+    tmp = None
+    if args.compare:
+        tmp = tempfile.mkdtemp(prefix="bench_old_")
+        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", tmp,
+                        args.compare], check=True, capture_output=True)  # fmt: skip
+        # the old tree reads the data and benchmark inputs of this checkout
+        for extra in ("data", "benchmarks"):
+            subprocess.run(["cp", "-rn", str(ROOT / extra), tmp], check=True)
+        trees.insert(0, ("old", Path(tmp)))
+    print(f"machine: {os.cpu_count()} cores; started {time.strftime('%Y-%m-%d %H:%M')}")
+    print(HEADER, flush=True)
+    results = []
+    try:
+        for name in args.cases:
+            for label, tree in trees:
+                r = run_case(tree, name, args.full, args.threads, args.timeout)
+                r["tree"] = label
+                results.append(r)
+                print(fmt(r, label), flush=True)
+    finally:
+        if tmp:
+            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", tmp],
+                           capture_output=True)  # fmt: skip
+    if args.json:
+        Path(args.json).write_text(json.dumps(results, indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    main()
