@@ -152,7 +152,6 @@ def _cmd_validate(args) -> int:
 def _cmd_run(args, argv) -> int:
     from .model_setup import check_components, prepare_inputs, run_config
     from .run_folder import check_out_dir, summary_text, write_run_folder
-
     from .threads import check_threads
 
     try:
