@@ -26,7 +26,14 @@ from .kernels.closure import closure, densities
 from .kernels.forces import momentum_sum, pressure_coefficients, terrain_acceleration
 from .kernels.interaction import drag_coefficient, interaction_update
 from .kernels.neighbours import build_pairs, transpose_pairs
-from .kernels.sph_sums import cross_height, height_newton, point_interpolate, shepard
+from .kernels.sph_sums import (
+    apply_weights,
+    cross_height,
+    height_newton,
+    point_interpolate,
+    shepard,
+    shepard_weights,
+)
 from .kernels.transfer import scatter_to_nodes
 from .particles import RELEASE_SOLID, RELEASE_WATER, ParticleSet, seed_particles
 
@@ -1204,7 +1211,7 @@ class SPHTwoPhaseFlow(Component):
         f_s = self._friction(d0)
         a0 = [*self._acc(d0, "s", ns), *self._acc(d0, "w", nw)]
         with self._tick("interaction"):
-            vs_p, vsb, _, vw_p, vwb, _ = self._interaction(d0, v0, a0, f_s, dt)
+            vs_p, vsb, _, vw_p, vwb, _, wts = self._interaction(d0, v0, a0, f_s, dt)
         xn = [x0[0] + dt * vsb[:, 0], x0[1] + dt * vsb[:, 1],
               x0[2] + dt * vwb[:, 0], x0[3] + dt * vwb[:, 1]]  # fmt: skip
         vp = [np.ascontiguousarray(vs_p[:, 0]), np.ascontiguousarray(vs_p[:, 1]),
@@ -1223,7 +1230,7 @@ class SPHTwoPhaseFlow(Component):
         a1 = [*self._acc(d1, "s", ns), *self._acc(d1, "w", nw)]
         abar = [0.5 * (a0[i] + a1[i]) for i in range(4)]
         with self._tick("interaction"):
-            vs1, _, _, vw1, _, _ = self._interaction(d0, v0, abar, f_s, dt)
+            vs1, _, _, vw1, _, _, _ = self._interaction(d0, v0, abar, f_s, dt, wts)
         for v1, (bx, by) in ((vs1, blocked[0]), (vw1, blocked[1])):
             v1[bx, 0] = 0.0  # the walls' blocking of the predictor holds for the step
             v1[by, 1] = 0.0
@@ -1339,7 +1346,7 @@ class SPHTwoPhaseFlow(Component):
             x_rk = [x0[i] + dt * v2[i] for i in range(4)]
             abar = list(a2)
         with self._tick("interaction"):
-            vs1, vsb, held, vw1, vwb, (pi, pj, phi) = self._interaction(d1, v0, abar, f_s, dt)
+            vs1, vsb, held, vw1, vwb, (pi, pj, phi), _ = self._interaction(d1, v0, abar, f_s, dt)
         # positions: the interaction's mean velocity plus the RK scheme's higher-order
         # residual (RK position minus its own first two Taylor terms); co-located
         # partners share the mass-weighted residual of the pair, so that locked
@@ -1413,7 +1420,7 @@ class SPHTwoPhaseFlow(Component):
             ds["hp"],
         )
 
-    def _interaction(self, d, v0, abar, f_s, dt):
+    def _interaction(self, d, v0, abar, f_s, dt, weights=None):
         """Exact drag and Coulomb stopping, per particle (see kernels.interaction).
 
         The other phase's velocity and acceleration at a particle are taken as
@@ -1424,7 +1431,6 @@ class SPHTwoPhaseFlow(Component):
         """
         s, w = self._s, self._w
         ns, nw = s.size, w.size
-        per = self._kper
         rs, rw, g = self._rho_s, self._rho_w, self._g
         eps = 1e-9
         vs1 = np.zeros((ns, 2))
@@ -1434,61 +1440,15 @@ class SPHTwoPhaseFlow(Component):
         vwb = np.zeros((nw, 2))
         own_s = np.ascontiguousarray(np.column_stack((v0[0], v0[1], abar[0], abar[1], f_s)))
         own_w = np.ascontiguousarray(np.column_stack((v0[2], v0[3], abar[2], abar[3])))
-        kys, kyw = self._ky(s.y), self._ky(w.y)
         if ns and nw:
             ds, dw = d["s"], d["w"]
-            sm_ss = shepard(
-                *ds["pairs"],
-                s.x,
-                kys,
-                ds["ell"],
-                s.x,
-                kys,
-                self._km(s),
-                ds["hp"],
-                ds["ell"],
-                own_s,
-                *per,
-            )[0]
-            sm_ws = shepard(
-                *d["sw"],
-                s.x,
-                kys,
-                ds["ell"],
-                w.x,
-                kyw,
-                self._km(w),
-                dw["hp"],
-                dw["ell"],
-                own_w,
-                *per,
-            )[0]
-            sm_ww = shepard(
-                *dw["pairs"],
-                w.x,
-                kyw,
-                dw["ell"],
-                w.x,
-                kyw,
-                self._km(w),
-                dw["hp"],
-                dw["ell"],
-                own_w,
-                *per,
-            )[0]
-            sm_sw = shepard(
-                *d["ws"],
-                w.x,
-                kyw,
-                dw["ell"],
-                s.x,
-                kys,
-                self._km(s),
-                ds["hp"],
-                ds["ell"],
-                own_s,
-                *per,
-            )[0]
+            if weights is None:  # the four Shepard interpolations' weights at this state
+                weights = self._shepard_weights(d)
+            (ss, ww, sw, ws), (w_ss, w_ww, w_sw, w_ws) = weights
+            sm_ss = apply_weights(ss[0], ss[1], w_ss, own_s)
+            sm_ws = apply_weights(sw[0], sw[1], w_sw, own_w)
+            sm_ww = apply_weights(ww[0], ww[1], w_ww, own_w)
+            sm_sw = apply_weights(ws[0], ws[1], w_ws, own_s)
             # other phase at solid particles, and at water particles
             w_at_s = own_s[:, :4] + (sm_ws - sm_ss[:, :4])
             s_at_w = own_w + (sm_sw[:, :4] - sm_ww)
@@ -1561,7 +1521,24 @@ class SPHTwoPhaseFlow(Component):
                 manning_implicit(vx, vy, vbx, vby, sp, dw["h"] / dw["sf"], self._manning, g, dt)
                 vw1 = np.column_stack((vx, vy))
                 vwb = np.column_stack((vbx, vby))
-        return vs1, vsb, held, vw1, vwb, (i, j, phi)
+        return vs1, vsb, held, vw1, vwb, (i, j, phi), weights
+
+    def _shepard_weights(self, d):
+        """Pair lists and Shepard weights of the interaction at evaluation ``d``:
+        solid->solid, water->water, water at solids, solids at water."""
+        s, w = self._s, self._w
+        ds, dw = d["s"], d["w"]
+        kys, kyw = self._ky(s.y), self._ky(w.y)
+        per = self._kper
+        lists = (ds["pairs"], dw["pairs"], d["sw"], d["ws"])
+        args = (
+            (s.x, kys, ds["ell"], s.x, kys, self._km(s), ds["hp"]),
+            (w.x, kyw, dw["ell"], w.x, kyw, self._km(w), dw["hp"]),
+            (s.x, kys, ds["ell"], w.x, kyw, self._km(w), dw["hp"]),
+            (w.x, kyw, dw["ell"], s.x, kys, self._km(s), ds["hp"]),
+        )
+        wts = tuple(shepard_weights(*pl, *a, *per) for pl, a in zip(lists, args, strict=True))
+        return lists, wts
 
     _PARTNER_RADIUS = 0.1  # co-location radius, in smoothing lengths
 

@@ -47,3 +47,27 @@ def test_pairs_are_deterministic_and_in_cell_order():
     a = build_pairs(x, y, ell, x, y, ell, 0.0, 0.0, 1.0, 1.0, 11, 11, 0.0, 0.0, 2.0, d, d)
     b = build_pairs(x, y, ell, x, y, ell, 0.0, 0.0, 1.0, 1.0, 11, 11, 0.0, 0.0, 2.0, d, d)
     assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
+
+
+@pytest.mark.parametrize("periodic_x", [False, True])
+def test_cross_pairs_with_long_sources_and_targets_match_brute_force(periodic_x):
+    """Targets and sources differ; long reaches on both sides (the coarse-grid path)."""
+    rng = np.random.default_rng(11)
+    nt, ns, side = 300, 400, 24.0
+    tx, ty = rng.uniform(0, side, nt), rng.uniform(0, side, nt)
+    sx, sy = rng.uniform(0, side, ns), rng.uniform(0, side, ns)
+    tl, sl = rng.uniform(0.8, 1.2, nt), rng.uniform(0.8, 1.2, ns)
+    sl[:8] = rng.uniform(3.0, 9.0, 8)  # long sources: reach beyond three cells
+    tl[:4] = 7.0  # long targets
+    td, sd = rng.uniform(0.0, 0.2, nt), rng.uniform(0.0, 0.2, ns)
+    px = side if periodic_x else 0.0
+    cell = 1.2
+    ncx = int(side / cell) if periodic_x else int(side / cell) + 1
+    cellx = side / ncx if periodic_x else cell
+    ncy = int(side / cell) + 1
+    st, ix = build_pairs(tx, ty, tl, sx, sy, sl, 0.0, 0.0, cellx, cell, ncx, ncy, px, 0.0, 2.0,
+                         td, sd)  # fmt: skip
+    ref = _brute(tx, ty, tl, td, sx, sy, sl, sd, px, 0.0, 2.0)
+    rows = [set(ix[st[i] : st[i + 1]].tolist()) for i in range(nt)]
+    assert rows == ref
+    assert all(len(r) == st[i + 1] - st[i] for i, r in enumerate(rows))

@@ -72,8 +72,11 @@ def momentum_sum(start, index, x, y, vx, vy, m, hp, ell, om, p, f, n, sign_n, c,
     -------
     ax, ay : ndarray
     umax : ndarray
-        Largest normal relative speed ``|(v_i - v_j) . r_ij| / r_ij`` over the
-        neighbours within either support (m/s; the time step's compression term).
+        The time step's compression term (m/s): the largest normal relative speed
+        ``|(v_i - v_j) . r_ij| / r_ij`` over the neighbours, each scaled by
+        ``l_i / L_ij`` where ``L_ij`` is the shortest of ``l_i``, ``(l_i + l_j)/2``
+        and ``max(l_i, l_j)`` whose support ``2 L`` holds ``r_ij`` (the length over
+        which the pair's terms change), so ``l_i / umax`` is the pair's shortest time.
     """
     nn = x.shape[0]
     ax = np.zeros(nn)
@@ -117,7 +120,10 @@ def momentum_sum(start, index, x, y, vx, vy, m, hp, ell, om, p, f, n, sign_n, c,
             dn = mh[j] * (n[j] - n[i]) * gb
             visc = 0.0
             vdotx = (vx[i] - vx[j]) * dx + (vy[i] - vy[j]) * dy
-            un = abs(vdotx) * inv_r
+            # the pair's terms change over the shortest smoothing length whose support
+            # holds r: the approach speed counts in units of l_i per that length
+            lact = ell[i] if r2 < 4.0 * ell[i] * ell[i] else (lbar if r < 2.0 * lbar else lmax)
+            un = abs(vdotx) * inv_r * ell[i] / lact
             if un > uij:
                 uij = un
             if av > 0.0:

@@ -118,6 +118,7 @@ def _reach(cellmax, cell, ncx, ncy, perx, pery, extra):
 
 
 _ROW_CAP = 48  # pairs per target kept in the scratch buffer of the single scan
+_LONG_CELLS = 3.0  # sources reaching farther than this many cells go to coarser levels
 
 
 @njit(cache=True, parallel=True)
@@ -155,24 +156,79 @@ def build_pairs(
     """
     nt = tx.shape[0]
     sreach = radius_scale * sell + sdel
-    start_c, order, cellmax, celld = _bin(
-        sx, sy, sreach, sdel, xmin, ymin, cellx, celly, ncx, ncy, px, py
-    )
-    counts = np.zeros(nt + 1, dtype=np.int64)
     cell = min(cellx, celly)
     tmax = tdel.max() if nt else 0.0
     smax = sdel.max() if sdel.shape[0] else 0.0
-    need = _reach(cellmax, cell, ncx, ncy, px > 0.0, py > 0.0, tmax)
+    # level 0: sources reaching at most _LONG_CELLS cells, on the given grid; level k >= 1:
+    # reaches in (R 2^(k-1), R 2^k] (R = _LONG_CELLS cells; thin fronts with long
+    # smoothing lengths) on a grid of cells at least that reach, so that a few long
+    # reaches never make the targets near them scan many rings of a fine grid
+    base = _LONG_CELLS * cell
+    rmax = sreach.max() if sreach.shape[0] else 0.0
+    nlev = 1
+    while base * 2.0 ** (nlev - 1) < rmax:
+        nlev += 1
+    level = np.zeros(sreach.shape[0], dtype=np.int64)
+    for k in range(sreach.shape[0]):
+        lv = 0
+        while lv < nlev - 1 and sreach[k] > base * 2.0**lv:
+            lv += 1
+        level[k] = lv
+    ext_x, ext_y = ncx * cellx, ncy * celly
+    # per level: grid, bins (concatenated, with offsets)
+    gcx = np.empty(nlev)
+    gcy = np.empty(nlev)
+    gnx = np.empty(nlev, dtype=np.int64)
+    gny = np.empty(nlev, dtype=np.int64)
+    off_c = np.zeros(nlev + 1, dtype=np.int64)  # cell offsets (cellmax, celld, need)
+    off_s = np.zeros(nlev + 1, dtype=np.int64)  # start offsets (one more entry per level)
+    for lv in range(nlev):
+        if lv == 0:
+            cx_, cy_, nx_, ny_ = cellx, celly, ncx, ncy
+        else:
+            side = max(base * 2.0**lv + tmax, cell)
+            nx_ = max(1, int(ext_x // side)) if px > 0.0 else int(ext_x // side) + 1
+            ny_ = max(1, int(ext_y // side)) if py > 0.0 else int(ext_y // side) + 1
+            cx_ = ext_x / nx_ if px > 0.0 else side
+            cy_ = ext_y / ny_ if py > 0.0 else side
+        gcx[lv], gcy[lv], gnx[lv], gny[lv] = cx_, cy_, nx_, ny_
+        off_c[lv + 1] = off_c[lv] + nx_ * ny_
+        off_s[lv + 1] = off_s[lv] + nx_ * ny_ + 1
+    start_all = np.empty(off_s[nlev], dtype=np.int64)
+    order_all = np.empty(sreach.shape[0], dtype=np.int64)
+    cmax_all = np.empty(off_c[nlev])
+    cd_all = np.empty(off_c[nlev])
+    need_all = np.empty(off_c[nlev], dtype=np.int64)
+    off_o = np.zeros(nlev + 1, dtype=np.int64)
+    for lv in range(nlev):
+        idx = np.flatnonzero(level == lv)
+        st_, od_, cm_, cd_ = _bin(sx[idx], sy[idx], sreach[idx], sdel[idx], xmin, ymin,
+                                  gcx[lv], gcy[lv], gnx[lv], gny[lv], px, py)  # fmt: skip
+        off_o[lv + 1] = off_o[lv] + idx.shape[0]
+        start_all[off_s[lv] : off_s[lv + 1]] = st_ + off_o[lv]
+        order_all[off_o[lv] : off_o[lv + 1]] = idx[od_]
+        cmax_all[off_c[lv] : off_c[lv + 1]] = cm_
+        cd_all[off_c[lv] : off_c[lv + 1]] = cd_
+        need_all[off_c[lv] : off_c[lv + 1]] = _reach(cm_, min(gcx[lv], gcy[lv]), gnx[lv],
+                                                     gny[lv], px > 0.0, py > 0.0, tmax)  # fmt: skip
+    counts = np.zeros(nt + 1, dtype=np.int64)
     # one scan per target: rows of up to _ROW_CAP pairs go to a scratch buffer and are
     # copied; only longer rows (thin fronts with long smoothing lengths) are scanned twice
     cap = _ROW_CAP
     scratch = np.empty(nt * cap, dtype=np.int32)
     for i in prange(nt):
-        counts[i + 1] = _scan(
-            i, tx, ty, tell, sx, sy, sell, xmin, ymin, cellx, celly, ncx, ncy, px, py,
-            radius_scale, tdel, sdel, smax, cellmax, celld, start_c, order, need, cell,
-            scratch, i * cap, cap,
-        )  # fmt: skip
+        k = 0
+        for lv in range(nlev):
+            if off_o[lv + 1] > off_o[lv]:
+                k += _scan(
+                    i, tx, ty, tell, sx, sy, sell, xmin, ymin, gcx[lv], gcy[lv], gnx[lv],
+                    gny[lv], px, py, radius_scale, tdel, sdel, smax,
+                    cmax_all[off_c[lv] : off_c[lv + 1]], cd_all[off_c[lv] : off_c[lv + 1]],
+                    start_all[off_s[lv] : off_s[lv + 1]], order_all,
+                    need_all[off_c[lv] : off_c[lv + 1]], min(gcx[lv], gcy[lv]),
+                    scratch, i * cap + k, cap - k,
+                )  # fmt: skip
+        counts[i + 1] = k
     for i in range(nt):
         counts[i + 1] += counts[i]
     index = np.empty(counts[nt], dtype=np.int32)
@@ -184,11 +240,17 @@ def build_pairs(
             for q in range(k):
                 index[o + q] = scratch[b + q]
         else:
-            _scan(
-                i, tx, ty, tell, sx, sy, sell, xmin, ymin, cellx, celly, ncx, ncy, px, py,
-                radius_scale, tdel, sdel, smax, cellmax, celld, start_c, order, need, cell,
-                index, counts[i], k,
-            )  # fmt: skip
+            k1 = 0
+            for lv in range(nlev):
+                if off_o[lv + 1] > off_o[lv]:
+                    k1 += _scan(
+                        i, tx, ty, tell, sx, sy, sell, xmin, ymin, gcx[lv], gcy[lv], gnx[lv],
+                        gny[lv], px, py, radius_scale, tdel, sdel, smax,
+                        cmax_all[off_c[lv] : off_c[lv + 1]], cd_all[off_c[lv] : off_c[lv + 1]],
+                        start_all[off_s[lv] : off_s[lv + 1]], order_all,
+                        need_all[off_c[lv] : off_c[lv + 1]], min(gcx[lv], gcy[lv]),
+                        index, counts[i] + k1, k - k1,
+                    )  # fmt: skip
     return counts, index
 
 

@@ -208,3 +208,62 @@ def point_interpolate(start, index, xt, yt, xs, ys, ms, hs, ells, values, px, py
             for c in range(q):
                 out[i, c] /= wsum
     return h, out
+
+
+@njit(cache=True, parallel=True, fastmath=True)
+def shepard_weights(start, index, xt, yt, ellt, xs, ys, ms, hs, px, py, dim):
+    """The normalised weights of :func:`shepard`, one per pair of the list.
+
+    ``weights[p] = A_k W_ik / sum_k A_k W_ik`` for pair ``p = (i, k)`` (0 for pairs
+    outside the support and for empty rows): applying them with
+    :func:`apply_weights` gives :func:`shepard`'s interpolant of any values without
+    evaluating the kernel again.
+    """
+    n = xt.shape[0]
+    wts = np.zeros(index.shape[0])
+    for i in prange(n):
+        wsum = 0.0
+        lim2 = 4.0 * ellt[i] * ellt[i]
+        inv_l = 1.0 / ellt[i]
+        for p in range(start[i], start[i + 1]):
+            k = index[p]
+            if hs[k] <= 0.0:
+                continue
+            dx = min_image(xt[i] - xs[k], px)
+            dy = min_image(yt[i] - ys[k], py)
+            r2 = dx * dx + dy * dy
+            if r2 >= lim2:
+                continue
+            w = ms[k] / hs[k] * w_cubic_inv(math.sqrt(r2), inv_l, dim)
+            wts[p] = w
+            wsum += w
+        if wsum > 0.0:
+            inv = 1.0 / wsum
+            for p in range(start[i], start[i + 1]):
+                wts[p] *= inv
+    return wts
+
+
+@njit(cache=True, parallel=True, fastmath=True)
+def apply_weights(start, index, wts, values):
+    """``out[i] = sum_p wts[p] values[index[p]]`` over row i of a pair list.
+
+    Parameters
+    ----------
+    values : ndarray, shape (n_source, q)
+
+    Returns
+    -------
+    out : ndarray, shape (n_target, q)
+    """
+    n = start.shape[0] - 1
+    q = values.shape[1]
+    out = np.zeros((n, q))
+    for i in prange(n):
+        for p in range(start[i], start[i + 1]):
+            w = wts[p]
+            if w != 0.0:
+                k = index[p]
+                for c in range(q):
+                    out[i, c] += w * values[k, c]
+    return out
