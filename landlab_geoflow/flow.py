@@ -88,7 +88,8 @@ class SPHTwoPhaseFlow(Component):
     Coulomb friction on the effective stress (with an optional Voellmy turbulent
     term) for the solid and Manning's law for the water; the drag (paper eq 35)
     and Coulomb stopping are integrated exactly (spec §4.3, §6). Time
-    integration is classic RK4 for the explicit forces.
+    integration is velocity Verlet for the explicit forces (one force evaluation
+    per step; classic RK4 and the midpoint rule are options).
 
     Without the Dewatering component the closure is the paper's "previous
     model": ``alpha = 1`` and ``n = h_w / (h_s + h_w)`` unclamped. Pore pressure
@@ -137,8 +138,10 @@ class SPHTwoPhaseFlow(Component):
         Depth threshold (m) for ``debris_flow__arrival_time``.
     max_time_step : float
         Upper bound of :meth:`calc_time_step` (s).
-    time_scheme : {"rk4", "rk2"}
-        Classic RK4 (default, as in the paper) or the midpoint rule.
+    time_scheme : {"verlet", "rk4", "rk2"}
+        Velocity Verlet with the exact drag/friction solve (default: one force
+        evaluation per step, second order), classic RK4 (as in the paper, four) or
+        the midpoint rule (two).
     pressure_gravity : {"bed_normal", "vertical"}
         Gravity in the pressures and basal stresses in DEM mode: the bed-normal
         ``g_eff = (g + w.K.w) / (1 + |grad b|^2)`` (default; consistent with

@@ -295,7 +295,8 @@ def summary_text(summary: dict, out_dir=None) -> str:
             f"  areas        inundated {g('inundated_area_m2') / 1e4:.2f} ha, deposit "
             f"{g('deposit_area_m2') / 1e4:.2f} ha",
             f"  wall time    {g('wall_time_s'):.1f} s run + {g('setup_time_s'):.1f} s setup, "
-            f"{g('particle_steps_per_second'):.3g} particle-steps/s",
+            f"{g('particle_steps_per_second'):.3g} particle-steps/s"
+            + ("" if g("threads") is None else f", {g('threads')} threads"),
         ]
     if out_dir is not None:
         lines.append(f"  run folder   {out_dir}")

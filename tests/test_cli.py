@@ -343,3 +343,26 @@ def test_run_with_screen(tmp_path, capsys):
     assert "screen_mask" in doc["inputs"]
     assert doc["config"]["screen"]["permeability"] == pytest.approx(0.01)
     assert doc["results"]["drained_water_volume_m3"] >= 0.0
+
+
+def test_threads_option_is_validated_and_recorded(tmp_path, capsys):
+    import numba
+
+    from landlab_geoflow.threads import max_threads
+
+    assert (
+        cli.main(["run", "--case", "popocatepetl", "--threads", "0", "--out", str(tmp_path)]) == 2
+    )
+    assert "--threads" in capsys.readouterr().err
+    too_many = str(max_threads() + 1)
+    assert cli.main(["run", "--case", "popocatepetl", "--threads", too_many,
+                 "--out", str(tmp_path)]) == 2  # fmt: skip
+    before = numba.get_num_threads()
+    from landlab_geoflow.cases.popocatepetl import popocatepetl_config
+    from landlab_geoflow.model_setup import run_config
+
+    cfg = popocatepetl_config({"numerics.particle_spacing": "60 m", "run.end_time": "2 s",
+                               "run.stop": "end_time", "run.output_times": ["0 s"]})  # fmt: skip
+    r = run_config(cfg, threads=1)
+    assert r.summary["threads"] == 1
+    assert numba.get_num_threads() == before  # restored after the run
