@@ -34,7 +34,7 @@ from .kernels.sph_sums import (
     shepard,
     shepard_weights,
 )
-from .kernels.transfer import scatter_to_nodes
+from .kernels.transfer import scatter_columns_to_nodes
 from .particles import RELEASE_SOLID, RELEASE_WATER, ParticleSet, seed_particles
 
 __all__ = ["SPHTwoPhaseFlow"]
@@ -1214,7 +1214,7 @@ class SPHTwoPhaseFlow(Component):
         f_s = self._friction(d0)
         a0 = [*self._acc(d0, "s", ns), *self._acc(d0, "w", nw)]
         with self._tick("interaction"):
-            vs_p, vsb, _, vw_p, vwb, _, wts = self._interaction(d0, v0, a0, f_s, dt)
+            vs_p, vsb, _, vw_p, vwb, _, ctx = self._interaction(d0, v0, a0, f_s, dt)
         xn = [x0[0] + dt * vsb[:, 0], x0[1] + dt * vsb[:, 1],
               x0[2] + dt * vwb[:, 0], x0[3] + dt * vwb[:, 1]]  # fmt: skip
         vp = [np.ascontiguousarray(vs_p[:, 0]), np.ascontiguousarray(vs_p[:, 1]),
@@ -1233,7 +1233,7 @@ class SPHTwoPhaseFlow(Component):
         a1 = [*self._acc(d1, "s", ns), *self._acc(d1, "w", nw)]
         abar = [0.5 * (a0[i] + a1[i]) for i in range(4)]
         with self._tick("interaction"):
-            vs1, _, _, vw1, _, _, _ = self._interaction(d0, v0, abar, f_s, dt, wts)
+            vs1, _, _, vw1, _, _, _ = self._interaction(d0, v0, abar, f_s, dt, context=ctx, a1=a1)
         for v1, (bx, by) in ((vs1, blocked[0]), (vw1, blocked[1])):
             v1[bx, 0] = 0.0  # the walls' blocking of the predictor holds for the step
             v1[by, 1] = 0.0
@@ -1423,7 +1423,7 @@ class SPHTwoPhaseFlow(Component):
             ds["hp"],
         )
 
-    def _interaction(self, d, v0, abar, f_s, dt, weights=None):
+    def _interaction(self, d, v0, abar, f_s, dt, weights=None, context=None, a1=None):
         """Exact drag and Coulomb stopping, per particle (see kernels.interaction).
 
         The other phase's velocity and acceleration at a particle are taken as
@@ -1431,91 +1431,125 @@ class SPHTwoPhaseFlow(Component):
         Shepard interpolants at its position, both with the particle's kernel:
         smoothing errors then cancel, so two phases that move together see no
         relative velocity and stay together.
+
+        ``context`` (returned by a call at the same evaluation ``d``, velocities
+        ``v0`` and friction ``f_s``, with accelerations ``a0``) and ``a1`` make this
+        call the corrector with ``abar = (a0 + a1) / 2``: the other phase's velocities,
+        heights, porosities and drag coefficients are those of the context, and
+        only ``a1`` is interpolated (the interpolants are linear in the values).
+        Returns ``(vs1, vsb, held, vw1, vwb, partners, context)``.
         """
-        s, w = self._s, self._w
-        ns, nw = s.size, w.size
+        if context is None:
+            ctx = self._interaction_context(d, v0, abar, f_s, weights)
+        else:
+            ctx = dict(context)
+            own_s, own_w = ctx["own_s"].copy(), ctx["own_w"].copy()
+            a1_s, a1_w = np.column_stack((a1[0], a1[1])), np.column_stack((a1[2], a1[3]))
+            own_s[:, 2], own_s[:, 3] = abar[0], abar[1]
+            own_w[:, 2], own_w[:, 3] = abar[2], abar[3]
+            ctx["own_s"], ctx["own_w"] = own_s, own_w
+            if own_s.shape[0] and own_w.shape[0]:
+                w_at_s, s_at_w = ctx["w_at_s"].copy(), ctx["s_at_w"].copy()
+                x_s, x_w = self._cross_values(a1_s, a1_w, ctx)
+                w_at_s[:, 2:4] = 0.5 * (w_at_s[:, 2:4] + x_s)
+                s_at_w[:, 2:4] = 0.5 * (s_at_w[:, 2:4] + x_w)
+                ctx["w_at_s"], ctx["s_at_w"] = w_at_s, s_at_w
+        vs1, vsb, held, vw1, vwb = self._interaction_solve(d, ctx, f_s, dt)
+        return vs1, vsb, held, vw1, vwb, ctx["partners"], ctx
+
+    def _interaction_context(self, d, v0, acc, f_s, weights=None):
+        """Inputs of the exact solve: own and other-phase velocities and
+        accelerations, heights and drag coefficients at both phases' particles."""
+        ns, nw = self._s.size, self._w.size
         rs, rw, g = self._rho_s, self._rho_w, self._g
-        eps = 1e-9
-        vs1 = np.zeros((ns, 2))
-        vsb = np.zeros((ns, 2))
-        held = np.zeros(ns, dtype=bool)
-        vw1 = np.zeros((nw, 2))
-        vwb = np.zeros((nw, 2))
-        own_s = np.ascontiguousarray(np.column_stack((v0[0], v0[1], abar[0], abar[1], f_s)))
-        own_w = np.ascontiguousarray(np.column_stack((v0[2], v0[3], abar[2], abar[3])))
+        own_s = np.ascontiguousarray(np.column_stack((v0[0], v0[1], acc[0], acc[1])))
+        own_w = np.ascontiguousarray(np.column_stack((v0[2], v0[3], acc[2], acc[3])))
+        ctx = dict(own_s=own_s, own_w=own_w, weights=weights)
+        e = np.zeros(0, dtype=np.int64)
         if ns and nw:
             ds, dw = d["s"], d["w"]
             if weights is None:  # the four Shepard interpolations' weights at this state
-                weights = self._shepard_weights(d)
-            (ss, ww, sw, ws), (w_ss, w_ww, w_sw, w_ws) = weights
-            sm_ss = apply_weights(ss[0], ss[1], w_ss, own_s)
-            sm_ws = apply_weights(sw[0], sw[1], w_sw, own_w)
-            sm_ww = apply_weights(ww[0], ww[1], w_ww, own_w)
-            sm_sw = apply_weights(ws[0], ws[1], w_ws, own_s)
-            # other phase at solid particles, and at water particles
-            w_at_s = own_s[:, :4] + (sm_ws - sm_ss[:, :4])
-            s_at_w = own_w + (sm_sw[:, :4] - sm_ww)
-            f_at_w = np.ascontiguousarray(sm_sw[:, 4])
-            hw_at, hs_at = ds["hcross"].copy(), dw["hcross"].copy()
+                ctx["weights"] = self._shepard_weights(d)
             # a co-located particle of the other phase carries that phase's value at
             # the point: blend it in, so that partners solve the same local problem
-            i, j, phi = self._partner_weights(ds["ell"], dw["ell"])
+            i, j, phi = ctx["partners"] = self._partner_weights(ds["ell"], dw["ell"])
+            w_at_s, s_at_w, f_at_w = self._cross_values(own_s, own_w, ctx, f_s)
+            hw_at, hs_at = ds["hcross"].copy(), dw["hcross"].copy()
             n_s, n_w = ds["n"].copy(), dw["n"].copy()
             if i.size:
-                p1, q1 = phi[:, None], 1.0 - phi[:, None]
-                w_at_s[i] = p1 * own_w[j] + q1 * w_at_s[i]
-                s_at_w[j] = p1 * own_s[i, :4] + q1 * s_at_w[j]
-                f_at_w[j] = phi * f_s[i] + (1.0 - phi) * f_at_w[j]
                 hw_at[i] = phi * dw["hp"][j] + (1.0 - phi) * hw_at[i]
                 hs_at[j] = phi * ds["hp"][i] + (1.0 - phi) * hs_at[j]
                 # and for the drag, both take the mean of the two closures' porosities
                 n_s[i] = (1.0 - 0.5 * phi) * ds["n"][i] + 0.5 * phi * dw["n"][j]
                 n_w[j] = (1.0 - 0.5 * phi) * dw["n"][j] + 0.5 * phi * ds["n"][i]
         else:
-            w_at_s = np.zeros((ns, 4))
-            s_at_w = np.zeros((nw, 4))
-            f_at_w = np.zeros(nw)
+            w_at_s, s_at_w, f_at_w = np.zeros((ns, 4)), np.zeros((nw, 4)), np.zeros(nw)
             hw_at, hs_at = np.zeros(ns), np.zeros(nw)
-            i = j = np.zeros(0, dtype=np.int64)
-            phi = np.zeros(0)
+            ctx["partners"] = (e, e, np.zeros(0))
             n_s = d["s"]["n"] if ns else np.zeros(0)
             n_w = d["w"]["n"] if nw else np.zeros(0)
+        ctx.update(w_at_s=w_at_s, s_at_w=s_at_w, f_at_w=f_at_w, hw_at=hw_at, hs_at=hs_at)
+        if ns:
+            ctx["c_s"] = drag_coefficient(n_s, hw_at, rs, rw, g, self._vt, self._m_exp)
+        if nw:
+            ctx["c_w"] = drag_coefficient(n_w, d["w"]["hp"], rs, rw, g, self._vt, self._m_exp)
+        return ctx
+
+    def _cross_values(self, vals_s, vals_w, ctx, f_s=None):
+        """The other phase's values at each particle, ``(at solids, at water)``, and
+        with ``f_s`` also the solids' friction interpolated at the water particles.
+
+        Own value plus the difference of the two phases' Shepard interpolants with
+        the particle's kernel, blended with a co-located partner's value; linear in
+        the values. ``vals_s`` (ns, q) and ``vals_w`` (nw, q), C-contiguous.
+        """
+        (ss, ww, sw, ws), (w_ss, w_ww, w_sw, w_ws) = ctx["weights"]
+        q = vals_s.shape[1]
+        src = vals_s if f_s is None else np.ascontiguousarray(np.column_stack((vals_s, f_s)))
+        sm_ss = apply_weights(ss[0], ss[1], w_ss, vals_s)
+        sm_ws = apply_weights(sw[0], sw[1], w_sw, vals_w)
+        sm_ww = apply_weights(ww[0], ww[1], w_ww, vals_w)
+        sm_sw = apply_weights(ws[0], ws[1], w_ws, src)
+        w_at_s = vals_s + (sm_ws - sm_ss)
+        s_at_w = vals_w + (sm_sw[:, :q] - sm_ww)
+        i, j, phi = ctx["partners"]
+        if i.size:
+            p1, q1 = phi[:, None], 1.0 - phi[:, None]
+            w_at_s[i] = p1 * vals_w[j] + q1 * w_at_s[i]
+            s_at_w[j] = p1 * vals_s[i] + q1 * s_at_w[j]
+        if f_s is None:
+            return w_at_s, s_at_w
+        f_at_w = np.ascontiguousarray(sm_sw[:, q])
+        if i.size:
+            f_at_w[j] = phi * f_s[i] + (1.0 - phi) * f_at_w[j]
+        return w_at_s, s_at_w, f_at_w
+
+    def _interaction_solve(self, d, ctx, f_s, dt):
+        """The exact two-body solve of both phases from an interaction context."""
+        ns, nw = self._s.size, self._w.size
+        rs, rw, g = self._rho_s, self._rho_w, self._g
+        eps = 1e-9
+        vs1, vsb, held = np.zeros((ns, 2)), np.zeros((ns, 2)), np.zeros(ns, dtype=bool)
+        vw1, vwb = np.zeros((nw, 2)), np.zeros((nw, 2))
+        own_s, own_w, w_at_s, s_at_w = ctx["own_s"], ctx["own_w"], ctx["w_at_s"], ctx["s_at_w"]
+
+        def cols(a, k):
+            return np.ascontiguousarray(a[:, k : k + 2])
+
         if ns:
             ds = d["s"]
-            c = drag_coefficient(n_s, hw_at, rs, rw, g, self._vt, self._m_exp)
             vs1, vsb, held = interaction_update(
-                True,
-                rs * ds["hp"],
-                rw * hw_at,
-                c,
-                np.ascontiguousarray(own_s[:, :2]),
-                np.ascontiguousarray(w_at_s[:, :2]),
-                np.ascontiguousarray(own_s[:, 2:4]),
-                np.ascontiguousarray(w_at_s[:, 2:4]),
-                f_s,
-                ds["bx"],
-                ds["by"],
-                dt,
-                eps,
-            )
+                True, rs * ds["hp"], rw * ctx["hw_at"], ctx["c_s"], cols(own_s, 0),
+                cols(w_at_s, 0), cols(own_s, 2), cols(w_at_s, 2), f_s, ds["bx"], ds["by"],
+                dt, eps,
+            )  # fmt: skip
         if nw:
             dw = d["w"]
-            c = drag_coefficient(n_w, dw["hp"], rs, rw, g, self._vt, self._m_exp)
             vw1, vwb, _ = interaction_update(
-                False,
-                rs * hs_at,
-                rw * dw["hp"],
-                c,
-                np.ascontiguousarray(s_at_w[:, :2]),
-                np.ascontiguousarray(own_w[:, :2]),
-                np.ascontiguousarray(s_at_w[:, 2:4]),
-                np.ascontiguousarray(own_w[:, 2:4]),
-                f_at_w,
-                dw["bx"],
-                dw["by"],
-                dt,
-                eps,
-            )
+                False, rs * ctx["hs_at"], rw * dw["hp"], ctx["c_w"], cols(s_at_w, 0),
+                cols(own_w, 0), cols(s_at_w, 2), cols(own_w, 2), ctx["f_at_w"], dw["bx"],
+                dw["by"], dt, eps,
+            )  # fmt: skip
             if self._manning > 0.0:
                 bxw, byw = dw["bx"], dw["by"]
                 vx, vy = vw1[:, 0].copy(), vw1[:, 1].copy()
@@ -1524,7 +1558,7 @@ class SPHTwoPhaseFlow(Component):
                 manning_implicit(vx, vy, vbx, vby, sp, dw["h"] / dw["sf"], self._manning, g, dt)
                 vw1 = np.column_stack((vx, vy))
                 vwb = np.column_stack((vbx, vby))
-        return vs1, vsb, held, vw1, vwb, (i, j, phi), weights
+        return vs1, vsb, held, vw1, vwb
 
     def _shepard_weights(self, d):
         """Pair lists and Shepard weights of the interaction at evaluation ``d``:
@@ -1621,28 +1655,34 @@ class SPHTwoPhaseFlow(Component):
         """Node totals (2-D, over :attr:`active_window`) of a per-particle quantity ``q``.
 
         Bilinear (cloud-in-cell) weights as in :func:`particle_totals_at_nodes`,
-        restricted to the active window (which holds every particle).
+        restricted to the active window (which holds every particle). ``q`` of
+        shape ``(n,)`` (or a scalar) gives one 2-D array; ``(n, k)`` gives ``k``
+        of them, shape ``(k, rows, cols)``, in one pass over the particles.
         """
         p = self._s if phase == "solid" else self._w
         rs, cs = self.active_window
-        out = np.zeros((rs.stop - rs.start, cs.stop - cs.start))
-        if p.size == 0 or out.size == 0:
-            return out
-        g = self._grid
-        nr, nc = g.shape
-        # particles in the outer half cells (inside the domain, beyond the node span)
-        # and across a periodic seam go to the edge nodes: totals stay exact
-        x = np.clip(p.x, self._x0, self._x0 + (nc - 1) * g.dx)
-        y = np.clip(p.y, self._y0, self._y0 + (nr - 1) * g.dy)
-        q = np.ascontiguousarray(np.broadcast_to(q, (p.size,)), dtype=np.float64)
-        lost = scatter_to_nodes(
-            np.ascontiguousarray(x), np.ascontiguousarray(y), q,
-            self._x0 + cs.start * g.dx, self._y0 + rs.start * g.dy, g.dx, g.dy,
-            np.ascontiguousarray(self._closed[rs, cs]), out,
-        )  # fmt: skip
-        if lost:
-            raise TransferError(f"{lost} particle(s) lie outside the grid or among closed nodes")
-        return out
+        q = np.asarray(q, dtype=np.float64)
+        k = q.shape[1] if q.ndim == 2 else 1
+        out = np.zeros((k, rs.stop - rs.start, cs.stop - cs.start))
+        if p.size and out.size:
+            g = self._grid
+            nr, nc = g.shape
+            # particles in the outer half cells (inside the domain, beyond the node span)
+            # and across a periodic seam go to the edge nodes: totals stay exact
+            x = np.clip(p.x, self._x0, self._x0 + (nc - 1) * g.dx)
+            y = np.clip(p.y, self._y0, self._y0 + (nr - 1) * g.dy)
+            qc = np.ascontiguousarray(np.broadcast_to(q.reshape(-1, k) if q.ndim else q,
+                                                      (p.size, k)))  # fmt: skip
+            lost = scatter_columns_to_nodes(
+                np.ascontiguousarray(x), np.ascontiguousarray(y), qc,
+                self._x0 + cs.start * g.dx, self._y0 + rs.start * g.dy, g.dx, g.dy,
+                np.ascontiguousarray(self._closed[rs, cs]), out,
+            )  # fmt: skip
+            if lost:
+                raise TransferError(
+                    f"{lost} particle(s) lie outside the grid or among closed nodes"
+                )
+        return out if q.ndim == 2 else out[0]
 
     def window_view(self, name: str):
         """Writable 2-D view of node field ``name`` over :attr:`active_window`."""
@@ -1667,8 +1707,20 @@ class SPHTwoPhaseFlow(Component):
         self._win = win
         area = g.dx * g.dy
         s, w = self._s, self._w
-        vs = self.window_totals("solid", s.volume)
-        vw = self.window_totals("water", w.volume)
+        # per phase, in one pass: volume, momentum (x, y) and basal pore pressure totals
+        tot = {}
+        for key, p in (("s", s), ("w", w)):
+            p_part = 0.0
+            if p.size:
+                c = self._cache[key]
+                p_part = self._rho_w * c["g_n"] * c["alpha"] * c["h"]
+                if key == "s":
+                    p_part = p_part + self._dp_b
+            v = p.volume
+            cols = np.column_stack((v, v * p.vx, v * p.vy, v * p_part)) if p.size else None
+            cols = np.zeros((0, 4)) if cols is None else cols
+            tot[key] = self.window_totals("solid" if key == "s" else "water", cols)
+        vs, vw = tot["s"][0], tot["w"][0]
         hs, hw = vs / area, vw / area
         n, alpha, h, _ = closure(hs.ravel(), hw.ravel(), self._two_layer, self._n_min, self._s_r)
         n, alpha, h = n.reshape(hs.shape), alpha.reshape(hs.shape), h.reshape(hs.shape)
@@ -1677,38 +1729,16 @@ class SPHTwoPhaseFlow(Component):
         view("debris_flow__water_depth")[:] = hw
         view("debris_flow__depth")[:] = h
         view("debris_flow__porosity")[:] = np.where(h > 0.0, n, 0.0)
-        only_w = (vs <= 0) & (vw > 0)  # water-only nodes report the water's values
-        ux = np.zeros(hs.shape)
-        uy = np.zeros(hs.shape)
-        if s.size:
-            sx, sy = (
-                self.window_totals("solid", s.volume * s.vx),
-                self.window_totals("solid", s.volume * s.vy),
-            )
-            np.divide(sx, vs, out=ux, where=vs > 0)
-            np.divide(sy, vs, out=uy, where=vs > 0)
-        if w.size:
-            wx, wy = (
-                self.window_totals("water", w.volume * w.vx),
-                self.window_totals("water", w.volume * w.vy),
-            )
-            ux[only_w] = wx[only_w] / vw[only_w]
-            uy[only_w] = wy[only_w] / vw[only_w]
+        # volume-weighted means of the solid where present, else of the water
+        only_w = (vs <= 0) & (vw > 0)
+        ux, uy, pb = np.zeros(hs.shape), np.zeros(hs.shape), np.zeros(hs.shape)
+        for out, c in ((ux, 1), (uy, 2), (pb, 3)):
+            np.divide(tot["s"][c], vs, out=out, where=vs > 0)
+            out[only_w] = tot["w"][c][only_w] / vw[only_w]
         view("debris_flow__x_velocity")[:] = ux
         view("debris_flow__y_velocity")[:] = uy
         speed = np.sqrt(ux * ux + uy * uy)
         view("debris_flow__speed")[:] = speed
-        pb = np.zeros(hs.shape)
-        if s.size:
-            c = self._cache["s"]
-            p_part = self._rho_w * c["g_n"] * c["alpha"] * c["h"] + self._dp_b
-            num = self.window_totals("solid", s.volume * p_part)
-            np.divide(num, vs, out=pb, where=vs > 0)
-        if w.size:
-            c = self._cache["w"]
-            p_part = self._rho_w * c["g_n"] * c["alpha"] * c["h"]
-            num = self.window_totals("water", w.volume * p_part)
-            pb[only_w] = num[only_w] / vw[only_w]
         view("debris_flow__basal_pore_pressure")[:] = pb
         _, _, rhob, _ = densities(n, alpha, self._rho_s, self._rho_w, self._s_r)
         rhob = np.where(hs > 0, rhob, self._rho_w)

@@ -465,23 +465,26 @@ class PoreConsolidation(Component):
         sigma = st["g_n"] * st["h"] * st["rho_bar"]
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = np.where(sigma > 0.0, total_p / sigma, 0.0)
-        # node means over the flow's active window (every solid particle lies in it)
-        den = f.window_totals("solid", vol)
-        has = den > 0.0
-
-        def mean(values, weights=vol, d=den):
-            out = np.zeros(d.shape)
-            np.divide(f.window_totals("solid", weights * values), d, out=out, where=d > 0.0)
-            return out
-
-        f.window_view("debris_flow__basal_excess_pore_pressure")[:] = mean(basal)
-        f.window_view("debris_flow__pore_pressure_ratio")[:] = mean(ratio)
-        pb = f.window_view("debris_flow__basal_pore_pressure")
-        pb[has] = mean(total_p)[has]
+        # node means over the flow's active window (every solid particle lies in it),
+        # all totals in one pass over the particles
         finite = np.isfinite(self._pe)
         w_pe = vol * finite
-        d_pe = f.window_totals("solid", w_pe)
-        pe = mean(np.where(finite, self._pe, 0.0), w_pe, d_pe)
+        tot = f.window_totals("solid", np.column_stack(
+            (vol, vol * basal, vol * ratio, vol * total_p, w_pe,
+             w_pe * np.where(finite, self._pe, 0.0))))  # fmt: skip
+        den, d_pe = tot[0], tot[4]
+        has = den > 0.0
+
+        def mean(c, d=den):
+            out = np.zeros(d.shape)
+            np.divide(tot[c], d, out=out, where=d > 0.0)
+            return out
+
+        f.window_view("debris_flow__basal_excess_pore_pressure")[:] = mean(1)
+        f.window_view("debris_flow__pore_pressure_ratio")[:] = mean(2)
+        pb = f.window_view("debris_flow__basal_pore_pressure")
+        pb[has] = mean(3)[has]
+        pe = mean(5, d_pe)
         f.window_view("debris_flow__peclet_number")[:] = np.where(has & (d_pe <= 0.0), np.inf, pe)
 
 

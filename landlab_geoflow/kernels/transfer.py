@@ -15,6 +15,63 @@ from .terrain import FLAG_OUTSIDE, bilinear_weights
 
 
 @njit(cache=True)
+def scatter_columns_to_nodes(px, py, q, x0, y0, dx, dy, closed, out):
+    """Add each column of ``q`` to the nodes around the particles (in place).
+
+    One pass for several quantities: the bilinear weights of a particle are
+    computed once for all columns.
+
+    Parameters
+    ----------
+    px, py : ndarray of float64, shape (n,)
+        Particle positions.
+    q : ndarray of float64, shape (n, k)
+        The extensive quantities to transfer (a volume, or volume times a property).
+    x0, y0, dx, dy : float
+        Grid origin and spacings.
+    closed : ndarray of bool, shape (nrows, ncols)
+    out : ndarray of float64, shape (k, nrows, ncols)
+        Accumulators (node totals, same units as the columns of q).
+
+    Returns
+    -------
+    int
+        Number of particles that could not be placed (outside the grid, or with
+        all four nodes closed); their quantities are not added.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> out = np.zeros((2, 3, 3))
+    >>> q = np.array([[2.0, 6.0]])
+    >>> lost = scatter_columns_to_nodes(np.array([0.5]), np.array([1.0]), q,
+    ...                                 0.0, 0.0, 1.0, 1.0, np.zeros((3, 3), bool), out)
+    >>> lost, out[0, 1, :2].tolist(), out[1].sum()
+    (0, [1.0, 1.0], 6.0)
+    """
+    ny, nx = closed.shape
+    nq = q.shape[1]
+    lost = 0
+    for k in range(px.shape[0]):
+        j, i, w00, w10, w01, w11, flag = bilinear_weights(
+            px[k], py[k], x0, y0, dx, dy, ny, nx, closed
+        )
+        s = w00 + w10 + w01 + w11
+        if flag == FLAG_OUTSIDE or s == 0.0:
+            lost += 1
+            continue
+        i1 = min(i + 1, nx - 1)
+        j1 = min(j + 1, ny - 1)
+        for c in range(nq):
+            qk = q[k, c]
+            out[c, j, i] += w00 * qk
+            out[c, j, i1] += w10 * qk
+            out[c, j1, i] += w01 * qk
+            out[c, j1, i1] += w11 * qk
+    return lost
+
+
+@njit(cache=True)
 def scatter_to_nodes(px, py, q, x0, y0, dx, dy, closed, out):
     """Add ``q[k]`` of each particle to the nodes around it (in place).
 
@@ -22,11 +79,11 @@ def scatter_to_nodes(px, py, q, x0, y0, dx, dy, closed, out):
     ----------
     px, py, q : ndarray of float64, shape (n,)
         Particle positions and the extensive quantity to transfer (a volume, or
-        volume times a property).
+        volume times a property); ``q`` C-contiguous.
     x0, y0, dx, dy : float
         Grid origin and spacings.
     closed : ndarray of bool, shape (nrows, ncols)
-    out : ndarray of float64, shape (nrows, ncols)
+    out : ndarray of float64, shape (nrows, ncols), C-contiguous
         Accumulator (node totals, same units as q).
 
     Returns
@@ -45,22 +102,8 @@ def scatter_to_nodes(px, py, q, x0, y0, dx, dy, closed, out):
     (0, [1.0, 1.0], 2.0)
     """
     ny, nx = closed.shape
-    lost = 0
-    for k in range(px.shape[0]):
-        j, i, w00, w10, w01, w11, flag = bilinear_weights(
-            px[k], py[k], x0, y0, dx, dy, ny, nx, closed
-        )
-        s = w00 + w10 + w01 + w11
-        if flag == FLAG_OUTSIDE or s == 0.0:
-            lost += 1
-            continue
-        i1 = min(i + 1, nx - 1)
-        j1 = min(j + 1, ny - 1)
-        out[j, i] += w00 * q[k]
-        out[j, i1] += w10 * q[k]
-        out[j1, i] += w01 * q[k]
-        out[j1, i1] += w11 * q[k]
-    return lost
+    return scatter_columns_to_nodes(px, py, q.reshape((q.shape[0], 1)), x0, y0, dx, dy,
+                                    closed, out.reshape((1, ny, nx)))  # fmt: skip
 
 
 @njit(cache=True)
