@@ -21,7 +21,7 @@ Run (from the repository root, on an idle machine)::
 
 Cases (simulated time in brackets; ``--full`` runs the Popocatepetl and Colima cases
 to their deposition stop instead): ``popo_20m`` (100 s), ``popo_10m`` (30 s),
-``popo_5m`` (10 s; 5 m is the paper's resolution), ``colima`` (60 s),
+``popo_5m`` (60 s; 5 m is the paper's resolution), ``colima`` (60 s),
 ``dam_break_1e3``, ``dam_break_1e4``, ``dam_break_1e5`` (flat, 2-D, 20 steps after one
 warm-up step), ``avawog`` (dry Coulomb avalanche, 5 s; the AvaFrame side-by-side is
 ``benchmarks/vs_avaframe/``).
@@ -42,13 +42,20 @@ ROOT = Path(__file__).resolve().parent.parent
 CASES = {
     "popo_20m": dict(kind="config", case="popocatepetl", spacing=20.0, end=100.0),
     "popo_10m": dict(kind="config", case="popocatepetl", spacing=10.0, end=30.0),
-    "popo_5m": dict(kind="config", case="popocatepetl", spacing=5.0, end=10.0),
+    "popo_5m": dict(kind="config", case="popocatepetl", spacing=5.0, end=60.0),
     "colima": dict(kind="config", case="colima", spacing=None, end=60.0),
     "dam_break_1e3": dict(kind="flat", n=1_000, steps=20),
     "dam_break_1e4": dict(kind="flat", n=10_000, steps=20),
     "dam_break_1e5": dict(kind="flat", n=100_000, steps=20),
     "avawog": dict(kind="file", path="benchmarks/vs_avaframe/avawog.toml", spacing=None, end=5.0),
 }
+# small runs of every code path, run once per tree before the cases: numba compiles (and
+# caches) each kernel on first use, which must not fall into a measured case
+WARMUP = (
+    dict(kind="config", case="popocatepetl", spacing=60.0, end=3.0),
+    dict(kind="flat", n=1_000, steps=2),
+    dict(kind="file", path="benchmarks/vs_avaframe/avawog.toml", spacing=20.0, end=0.5),
+)
 SPLIT = ("neighbours", "summation", "forces", "interaction", "grid_output", "processes", "rest")
 
 
@@ -102,7 +109,7 @@ def _timed(obj, name, acc, key):
     setattr(obj, name, wrapper)
 
 
-def _build(spec, threads):
+def _build(spec):
     """(flow, processes, label) of a case."""
     if spec["kind"] == "flat":
         sys.path.insert(0, str(ROOT / "benchmarks"))
@@ -132,13 +139,24 @@ def _build(spec, threads):
 
 def worker(name, full, threads):
     import numba
-    import numpy as np
 
     if threads:
         numba.set_num_threads(threads)
-    spec = CASES[name]
+    if name == "warmup":
+        for spec in WARMUP:
+            measure(name, spec, False)
+        print("RESULT " + json.dumps(dict(case=name)))
+        return
+    print("RESULT " + json.dumps(measure(name, CASES[name], full)))
+
+
+def measure(name, spec, full):
+    """One case in this process: the row of the table (a dict)."""
+    import numba
+    import numpy as np
+
     t_setup = time.perf_counter()
-    built = _build(spec, threads)
+    built = _build(spec)
     flow, procs = built[0], built[1]
     setup = time.perf_counter() - t_setup
     acc = dict(grid_output=0.0, processes=0.0, report=0.0)
@@ -222,7 +240,7 @@ def worker(name, full, threads):
     )
     if spec["kind"] != "flat":
         out["runout_m_or_extent"] = _extent(flow, built[2])
-    print("RESULT " + json.dumps(out))
+    return out
 
 
 def _extent(flow, cfg):
@@ -302,6 +320,10 @@ def main(argv=None):
     print(HEADER, flush=True)
     results = []
     try:
+        for label, tree in trees:
+            r = run_case(tree, "warmup", False, args.threads, args.timeout)
+            if "error" in r:
+                raise SystemExit(f"warm-up of the {label} tree failed: {r['error']}")
         for name in args.cases:
             for label, tree in trees:
                 r = run_case(tree, name, args.full, args.threads, args.timeout)

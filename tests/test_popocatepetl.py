@@ -1,7 +1,7 @@
 """The Popocatepetl 2001 lahar on the synthetic Huiloac gorge (model-spec V10; issue 7).
 
 The default suite runs a reduced version (40 m particles, the first ten minutes of the lahar);
-the full runs to deposition at the default 20 m spacing are marked slow.
+the full runs (20 m particles, 30 min; the case's default is the paper's 5 m) are marked slow.
 """
 
 import numpy as np
@@ -17,12 +17,15 @@ SHORT = {
     "run.stop": "end_time",
 }
 FULL = {
+    "numerics.particle_spacing": "20 m",
     "run.stop": "end_time",
     "run.end_time": "1800 s",
     "run.output_times": ["0 s", "25 s", "500 s", "1000 s", "1500 s", "1800 s"],
 }
-# How far the runout moves when only the time-step sequence changes (cfl 0.28 / 0.30 / 0.32 at
-# V_T = 15 mm/s: 11,336 / 11,390 / 11,271 m, measured 2026-12-15): a smaller change is not a trend.
+# How far the runout moves when only the time-step sequence changes: cfl 0.28 / 0.30 / 0.32 gave
+# 11,314 / 11,293 / 11,293 m at V_T = 15 mm/s and 11,336 / 11,336 / 11,314 m at 150 mm/s (20 m
+# particles, deposition stop, 2026-12-18; 11,336 / 11,390 / 11,271 m with the RK4 step of
+# 2026-12-15): a change within this margin is not a trend.
 RUNOUT_NOISE_M = 120.0
 
 
@@ -77,7 +80,11 @@ def test_full_run_volumes_and_peclet(full_run):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="measured 11.39 km at 20 m and 11.00 km at 30 m spacing")
+@pytest.mark.xfail(
+    strict=True,
+    reason="measured 11.29 / 11.37 / 11.34 km at 20 / 10 / 5 m particles (deposition stop,"
+    " 2026-12-18)",
+)
 def test_full_run_runout_14_km(full_run):
     assert 12_600.0 <= full_run.summary["runout_m"] <= 15_400.0
 
@@ -99,10 +106,9 @@ def test_full_run_water_front_leads_and_front_is_water(full_run):
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="measured: runout 11,390 m at V_T = 15 mm/s, 11,354 m at 150 mm/s and 11,463 m at 1500"
-    " mm/s, all within the 120 m the runout moves with the time-step sequence alone (the solid"
-    " front is set by the 11 deg friction on the synthetic gorge; the phases barely separate"
-    " either way)",
+    reason="measured: runout 11,293 m at V_T = 15 mm/s, 11,336 m at 150 mm/s and 11,422 m at 1500"
+    " mm/s (20 m, deposition stop, 2026-12-18): it grows with V_T; the solid front is set by the"
+    " 11 deg friction on the synthetic gorge and the phases barely separate either way",
 )
 def test_full_run_runout_decreases_with_terminal_velocity(full_run):
     faster = popocatepetl(dict(FULL, **{"material.terminal_velocity": "150 mm/s"}))

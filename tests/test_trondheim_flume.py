@@ -40,8 +40,9 @@ def test_deposit_on_screen(low):
     strict=True,
     reason="the paper's ~2 cm (<= 3 cm) in the deposition area held only at a time step too long "
     "to be converged: the code before the velocity-Verlet step gave 1.0 / 4.4 / 3.5 cm (drained "
-    "3.3 / 1.4 / 0.7 L) at cfl 0.3 / 0.15 / 0.075; this code 4.5 / 3.7 cm (0.9 / 0.7 L) at cfl "
-    "0.3 / 0.15; phi 26.8 / 27.0 deg: 4.2 / 4.1 cm (docs/cases.md)",
+    "3.3 / 1.4 / 0.7 L) at cfl 0.3 / 0.15 / 0.075; the velocity-Verlet code 4.5 / 3.7 cm (0.9 / "
+    "0.7 L) at cfl 0.3 / 0.15 (4.6 cm, 0.95 L at cfl 0.3 on 2026-12-18); phi 26.8 / 27.0 deg: "
+    "4.2 / 4.1 cm (docs/cases.md)",
 )
 def test_deposit_in_deposition_area(low):
     assert low.summary["deposition_area_max_m"] <= 0.03
