@@ -216,19 +216,12 @@ def build_pairs(
     # copied; only longer rows (thin fronts with long smoothing lengths) are scanned twice
     cap = _ROW_CAP
     scratch = np.empty(nt * cap, dtype=np.int32)
+    levels = (nlev, gcx, gcy, gnx, gny, off_c, off_s, off_o, cmax_all, cd_all, start_all,
+              order_all, need_all)  # fmt: skip
     for i in prange(nt):
-        k = 0
-        for lv in range(nlev):
-            if off_o[lv + 1] > off_o[lv]:
-                k += _scan(
-                    i, tx, ty, tell, sx, sy, sell, xmin, ymin, gcx[lv], gcy[lv], gnx[lv],
-                    gny[lv], px, py, radius_scale, tdel, sdel, smax,
-                    cmax_all[off_c[lv] : off_c[lv + 1]], cd_all[off_c[lv] : off_c[lv + 1]],
-                    start_all[off_s[lv] : off_s[lv + 1]], order_all,
-                    need_all[off_c[lv] : off_c[lv + 1]], min(gcx[lv], gcy[lv]),
-                    scratch, i * cap + k, cap - k,
-                )  # fmt: skip
-        counts[i + 1] = k
+        counts[i + 1] = _scan_levels(i, tx, ty, tell, sx, sy, sell, xmin, ymin, px, py,
+                                     radius_scale, tdel, sdel, smax, levels, scratch, i * cap,
+                                     cap)  # fmt: skip
     for i in range(nt):
         counts[i + 1] += counts[i]
     index = np.empty(counts[nt], dtype=np.int32)
@@ -240,18 +233,29 @@ def build_pairs(
             for q in range(k):
                 index[o + q] = scratch[b + q]
         else:
-            k1 = 0
-            for lv in range(nlev):
-                if off_o[lv + 1] > off_o[lv]:
-                    k1 += _scan(
-                        i, tx, ty, tell, sx, sy, sell, xmin, ymin, gcx[lv], gcy[lv], gnx[lv],
-                        gny[lv], px, py, radius_scale, tdel, sdel, smax,
-                        cmax_all[off_c[lv] : off_c[lv + 1]], cd_all[off_c[lv] : off_c[lv + 1]],
-                        start_all[off_s[lv] : off_s[lv + 1]], order_all,
-                        need_all[off_c[lv] : off_c[lv + 1]], min(gcx[lv], gcy[lv]),
-                        index, counts[i] + k1, k - k1,
-                    )  # fmt: skip
+            _scan_levels(i, tx, ty, tell, sx, sy, sell, xmin, ymin, px, py, radius_scale, tdel,
+                         sdel, smax, levels, index, counts[i], k)  # fmt: skip
     return counts, index
+
+
+@njit(cache=True)
+def _scan_levels(i, tx, ty, tell, sx, sy, sell, xmin, ymin, px, py, radius_scale, tdel, sdel,
+                 smax, levels, out, offset, cap):  # fmt: skip
+    """Sources of target i on every reach level: up to ``cap`` of them into
+    ``out[offset:]``; returns how many there are."""
+    (nlev, gcx, gcy, gnx, gny, off_c, off_s, off_o, cmax_all, cd_all, start_all, order_all,
+     need_all) = levels  # fmt: skip
+    k = 0
+    for lv in range(nlev):
+        if off_o[lv + 1] > off_o[lv]:
+            c0, c1 = off_c[lv], off_c[lv + 1]
+            k += _scan(
+                i, tx, ty, tell, sx, sy, sell, xmin, ymin, gcx[lv], gcy[lv], gnx[lv], gny[lv],
+                px, py, radius_scale, tdel, sdel, smax, cmax_all[c0:c1], cd_all[c0:c1],
+                start_all[off_s[lv] : off_s[lv + 1]], order_all, need_all[c0:c1],
+                min(gcx[lv], gcy[lv]), out, offset + k, cap - k,
+            )  # fmt: skip
+    return k
 
 
 @njit(cache=True)

@@ -122,6 +122,38 @@ def cross_height(start, index, xt, yt, ellt, xs, ys, ms, ells, px, py, dim):
 
 
 @njit(cache=True, parallel=True, fastmath=True)
+def _areas(ms, hs):
+    """Particle areas ``m / h`` (0 where the height is not positive)."""
+    area = np.zeros(ms.shape[0])
+    for k in prange(ms.shape[0]):
+        if hs[k] > 0.0:
+            area[k] = ms[k] / hs[k]
+    return area
+
+
+@njit(cache=True, inline="always", fastmath=True)
+def _row_weights(i, start, index, xt, yt, ellt, xs, ys, num, den, px, py, dim, wts):
+    """Shepard weights ``A_k W(r_ik, l_i)``, ``A_k = num_k / den_k``, of row i of a pair
+    list into ``wts`` (0 where ``den_k <= 0`` and for pairs outside the target's support);
+    returns their sum."""
+    wsum = 0.0
+    lim2 = 4.0 * ellt[i] * ellt[i]
+    inv_l = 1.0 / ellt[i]
+    for p in range(start[i], start[i + 1]):
+        k = index[p]
+        w = 0.0
+        if den[k] > 0.0:
+            dx = min_image(xt[i] - xs[k], px)
+            dy = min_image(yt[i] - ys[k], py)
+            r2 = dx * dx + dy * dy
+            if r2 < lim2:
+                w = num[k] / den[k] * w_cubic_inv(math.sqrt(r2), inv_l, dim)
+        wts[p] = w
+        wsum += w
+    return wsum
+
+
+@njit(cache=True, parallel=True, fastmath=True)
 def shepard(start, index, xt, yt, ellt, xs, ys, ms, hs, ells, values, px, py, dim):
     """Shepard-normalised interpolation of source values to target points.
 
@@ -144,28 +176,18 @@ def shepard(start, index, xt, yt, ellt, xs, ys, ms, hs, ells, values, px, py, di
     q = values.shape[1]
     out = np.zeros((n, q))
     weight = np.zeros(n)
-    area = np.zeros(xs.shape[0])
-    for k in prange(xs.shape[0]):
-        if hs[k] > 0.0:
-            area[k] = ms[k] / hs[k]
+    area = _areas(ms, hs)
+    one = np.ones(xs.shape[0])
+    wts = np.empty(index.shape[0])
     for i in prange(n):
-        wsum = 0.0
-        lim2 = 4.0 * ellt[i] * ellt[i]
-        inv_l = 1.0 / ellt[i]
-        for p in range(start[i], start[i + 1]):
-            k = index[p]
-            if hs[k] <= 0.0:
-                continue
-            dx = min_image(xt[i] - xs[k], px)
-            dy = min_image(yt[i] - ys[k], py)
-            r2 = dx * dx + dy * dy
-            if r2 >= lim2:
-                continue
-            w = area[k] * w_cubic_inv(math.sqrt(r2), inv_l, dim)
-            wsum += w
-            for c in range(q):
-                out[i, c] += w * values[k, c]
+        wsum = _row_weights(i, start, index, xt, yt, ellt, xs, ys, area, one, px, py, dim, wts)
         weight[i] = wsum
+        for p in range(start[i], start[i + 1]):
+            w = wts[p]
+            if w != 0.0:
+                k = index[p]
+                for c in range(q):
+                    out[i, c] += w * values[k, c]
         if wsum > 0.0:
             for c in range(q):
                 out[i, c] /= wsum
@@ -220,23 +242,9 @@ def shepard_weights(start, index, xt, yt, ellt, xs, ys, ms, hs, px, py, dim):
     evaluating the kernel again.
     """
     n = xt.shape[0]
-    wts = np.zeros(index.shape[0])
+    wts = np.empty(index.shape[0])
     for i in prange(n):
-        wsum = 0.0
-        lim2 = 4.0 * ellt[i] * ellt[i]
-        inv_l = 1.0 / ellt[i]
-        for p in range(start[i], start[i + 1]):
-            k = index[p]
-            if hs[k] <= 0.0:
-                continue
-            dx = min_image(xt[i] - xs[k], px)
-            dy = min_image(yt[i] - ys[k], py)
-            r2 = dx * dx + dy * dy
-            if r2 >= lim2:
-                continue
-            w = ms[k] / hs[k] * w_cubic_inv(math.sqrt(r2), inv_l, dim)
-            wts[p] = w
-            wsum += w
+        wsum = _row_weights(i, start, index, xt, yt, ellt, xs, ys, ms, hs, px, py, dim, wts)
         if wsum > 0.0:
             inv = 1.0 / wsum
             for p in range(start[i], start[i + 1]):
