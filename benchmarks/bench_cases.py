@@ -87,10 +87,14 @@ def _limiter(flow):
 def _neighbours(flow):
     import numpy as np
 
-    c = flow._cache.get("s") or flow._cache.get("w")
-    if c is None:
+    if hasattr(flow, "current_stage"):  # this tree: a typed stage record
+        c = flow.current_stage.s or flow.current_stage.w
+        start = None if c is None else c.pairs[0]
+    else:  # older trees: a dict per phase
+        c = flow._cache.get("s") or flow._cache.get("w")
+        start = None if c is None else c["pairs"][0]
+    if start is None:
         return 0.0, 0
-    start = c["pairs"][0]
     counts = np.diff(start)
     return float(counts.mean()) if counts.size else 0.0, int(counts.max()) if counts.size else 0
 

@@ -429,7 +429,7 @@ class PoreConsolidation(Component):
         dz = 1.0 / (self._nz - 1)
         with np.errstate(divide="ignore", invalid="ignore"):
             r = np.where(wet, self._cv * dt / (height * dz) ** 2, 0.0)
-        floor = f._n_min if f._two_layer else -1.0  # porosity term off at the floor
+        floor = f.closure.porosity_floor  # porosity term off at the floor (-1: never)
         a, b = source_increments(
             self._h_old, h, self._n_old, st["n"], alpha, st["rho_2"],
             st["rho_1"] - f.water_density, gn, self._em if self._porosity_term else 0.0, floor,

@@ -16,11 +16,11 @@ def test_partners_are_the_particles_seeded_at_the_same_point():
     grid.add_field("debris_flow__release_water_thickness", np.where(water, 0.4, 0.0), at="node")
     flow = SPHTwoPhaseFlow(grid)
     s, w = flow.solid_particles, flow.water_particles
-    p = flow._partner
+    p = flow.interphase.state.partner
     has = p >= 0
     assert has.sum() == np.count_nonzero(solid & water)  # one partner per shared point
     assert np.array_equal(w.x[p[has]], s.x[has]) and np.array_equal(w.y[p[has]], s.y[has])
     assert np.all(s.x[~has] < 6)  # solid-only points have none
     # partners still at their seeding points blend fully; the others not at all
-    i, j, phi = flow._partner_weights(flow._cache["s"]["ell"], flow._cache["w"]["ell"])
+    i, j, phi = flow.interphase.partner_weights(flow.current_stage)
     assert i.size == has.sum() and np.allclose(phi, 1.0)

@@ -1,0 +1,187 @@
+"""Particles to node fields: the flow's depths, velocities, pressures and running maxima.
+
+Per phase, one cloud-in-cell pass gives the node totals of volume ``V``, momentum
+``V v`` and ``V p_b`` (basal pore pressure); the node fields are then::
+
+    h_s = V_s / A,  h_w = V_w / A               (A = dx dy)
+    n, alpha, h = closure(h_s, h_w)             (the flow's closure mode)
+    v = (V_s v_s) / V_s where solid, else (V_w v_w) / V_w
+    p_b = (V_s p_s) / V_s ...,  p = rho_w g_n alpha h (+ excess basal pore pressure)
+    impact pressure = rho_bar |v|^2
+
+over the *active window*: the node block around the particles' bounding box (with
+a margin of ``_WINDOW_MARGIN`` nodes) united with the previous one, so nodes the
+flow has left are reset; nodes outside it hold no flow. Running maxima and the
+arrival time (first time ``h >= arrival_depth``) are updated over the same window.
+
+Examples
+--------
+>>> from landlab import RasterModelGrid
+>>> from landlab_geoflow import SPHTwoPhaseFlow
+>>> grid = RasterModelGrid((20, 20))
+>>> _ = grid.add_zeros("topographic__elevation", at="node")
+>>> hs = grid.add_zeros("debris_flow__release_solid_thickness", at="node")
+>>> x, y = grid.x_of_node, grid.y_of_node
+>>> hs[(x > 8) & (x < 12) & (y > 8) & (y < 12)] = 1.0  # 9 particles of 1 m3
+>>> flow = SPHTwoPhaseFlow(grid)
+>>> _ = flow.run_one_step(0.1)
+>>> rows, cols = flow.active_window  # the nodes around the spreading block, 3 more
+>>> (rows.start, rows.stop, cols.start, cols.stop)
+(5, 16, 5, 16)
+>>> float(flow.window_totals("solid", 1.0).sum())
+9.0
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..grid_transfer import TransferError
+from ..kernels.closure import closure, densities
+from ..kernels.transfer import scatter_columns_to_nodes
+
+__all__ = ["GridOutput"]
+
+
+class GridOutput:
+    """Writes the flow's node fields from its particles (see the module docstring)."""
+
+    _WINDOW_MARGIN = 3  # nodes around the particles' bounding box in the active window
+
+    def __init__(self, grid, params, domain, state):
+        self.grid = grid
+        self.params = params
+        self.domain = domain
+        self.state = state
+        self._box = None
+        self._win = (0, 0, 0, 0)
+
+    def _bbox(self):
+        """Node-index box (r0, r1, c0, c1) around all particles, with a margin."""
+        g, dom, st = self.grid, self.domain, self.state
+        nr, nc = g.shape
+        xs = [p.x for p in (st.s, st.w) if p.size]
+        if not xs:
+            return None
+        ys = [p.y for p in (st.s, st.w) if p.size]
+        xmin = min(float(a.min()) for a in xs)
+        xmax = max(float(a.max()) for a in xs)
+        ymin = min(float(a.min()) for a in ys)
+        ymax = max(float(a.max()) for a in ys)
+        m = self._WINDOW_MARGIN
+        c0 = max(int(math.floor((xmin - dom.x0) / g.dx)) - m, 0)
+        c1 = min(int(math.floor((xmax - dom.x0) / g.dx)) + m + 2, nc)
+        r0 = max(int(math.floor((ymin - dom.y0) / g.dy)) - m, 0)
+        r1 = min(int(math.floor((ymax - dom.y0) / g.dy)) + m + 2, nr)
+        if dom.perx:
+            c0, c1 = 0, nc
+        if dom.pery:
+            r0, r1 = 0, nr
+        return r0, r1, c0, c1
+
+    @property
+    def active_window(self):
+        """``(row_slice, col_slice)`` of the node block the last update covered."""
+        r0, r1, c0, c1 = self._win
+        return slice(r0, r1), slice(c0, c1)
+
+    def window_totals(self, phase: str, q):
+        """Node totals (2-D, over :attr:`active_window`) of a per-particle quantity ``q``
+        (``(n,)`` or scalar: one 2-D array; ``(n, k)``: shape ``(k, rows, cols)``)."""
+        dom = self.domain
+        p = self.state.s if phase == "solid" else self.state.w
+        rs, cs = self.active_window
+        q = np.asarray(q, dtype=np.float64)
+        k = q.shape[1] if q.ndim == 2 else 1
+        out = np.zeros((k, rs.stop - rs.start, cs.stop - cs.start))
+        if p.size and out.size:
+            g = self.grid
+            nr, nc = g.shape
+            # particles in the outer half cells (inside the domain, beyond the node span)
+            # and across a periodic seam go to the edge nodes: totals stay exact
+            x = np.clip(p.x, dom.x0, dom.x0 + (nc - 1) * g.dx)
+            y = np.clip(p.y, dom.y0, dom.y0 + (nr - 1) * g.dy)
+            qc = np.ascontiguousarray(np.broadcast_to(q.reshape(-1, k) if q.ndim else q,
+                                                      (p.size, k)))  # fmt: skip
+            lost = scatter_columns_to_nodes(
+                np.ascontiguousarray(x), np.ascontiguousarray(y), qc,
+                dom.x0 + cs.start * g.dx, dom.y0 + rs.start * g.dy, g.dx, g.dy,
+                np.ascontiguousarray(dom.closed[rs, cs]), out,
+            )  # fmt: skip
+            if lost:
+                raise TransferError(
+                    f"{lost} particle(s) lie outside the grid or among closed nodes"
+                )
+        return out if q.ndim == 2 else out[0]
+
+    def window_view(self, name: str):
+        """Writable 2-D view of node field ``name`` over :attr:`active_window`."""
+        rs, cs = self.active_window
+        return self.grid.at_node[name].reshape(self.grid.shape)[rs, cs]
+
+    def push(self, stage, time, initial=False):
+        """Update every node field from the particles and ``stage`` at ``time`` (s)."""
+        g, prm, st = self.grid, self.params, self.state
+        nr, nc = g.shape
+        box = self._bbox()
+        prev = self._box
+        if box is None and prev is None:
+            win = (0, nr, 0, nc) if initial else (0, 0, 0, 0)
+        elif box is None:
+            win = prev
+        elif prev is None:
+            win = box if not initial else (0, nr, 0, nc)
+        else:  # union with the previous box: nodes the flow has left are reset
+            win = (min(box[0], prev[0]), max(box[1], prev[1]),
+                   min(box[2], prev[2]), max(box[3], prev[3]))  # fmt: skip
+        self._box = box
+        self._win = win
+        area = g.dx * g.dy
+        mode = st.closure
+        # per phase, in one pass: volume, momentum (x, y) and basal pore pressure totals
+        tot = {}
+        for key, p in (("s", st.s), ("w", st.w)):
+            p_part = 0.0
+            if p.size:
+                c = stage.phase(key)
+                p_part = prm.water_density * c.g_n * c.alpha * c.h
+                if key == "s":
+                    p_part = p_part + st.dp_b
+            v = p.volume
+            cols = np.column_stack((v, v * p.vx, v * p.vy, v * p_part)) if p.size else None
+            cols = np.zeros((0, 4)) if cols is None else cols
+            tot[key] = self.window_totals("solid" if key == "s" else "water", cols)
+        vs, vw = tot["s"][0], tot["w"][0]
+        hs, hw = vs / area, vw / area
+        n, alpha, h, _ = closure(hs.ravel(), hw.ravel(), mode.two_layer, mode.min_porosity,
+                                 mode.upper_layer_saturation)  # fmt: skip
+        n, alpha, h = n.reshape(hs.shape), alpha.reshape(hs.shape), h.reshape(hs.shape)
+        view = self.window_view
+        view("debris_flow__solid_depth")[:] = hs
+        view("debris_flow__water_depth")[:] = hw
+        view("debris_flow__depth")[:] = h
+        view("debris_flow__porosity")[:] = np.where(h > 0.0, n, 0.0)
+        # volume-weighted means of the solid where present, else of the water
+        only_w = (vs <= 0) & (vw > 0)
+        ux, uy, pb = np.zeros(hs.shape), np.zeros(hs.shape), np.zeros(hs.shape)
+        for out, c in ((ux, 1), (uy, 2), (pb, 3)):
+            np.divide(tot["s"][c], vs, out=out, where=vs > 0)
+            out[only_w] = tot["w"][c][only_w] / vw[only_w]
+        view("debris_flow__x_velocity")[:] = ux
+        view("debris_flow__y_velocity")[:] = uy
+        speed = np.sqrt(ux * ux + uy * uy)
+        view("debris_flow__speed")[:] = speed
+        view("debris_flow__basal_pore_pressure")[:] = pb
+        _, _, rhob, _ = densities(n, alpha, prm.solid_density, prm.water_density,
+                                  mode.upper_layer_saturation)  # fmt: skip
+        rhob = np.where(hs > 0, rhob, prm.water_density)
+        for name, val in (("debris_flow__maximum_depth", h),
+                          ("debris_flow__maximum_speed", speed),
+                          ("debris_flow__maximum_impact_pressure", rhob * speed**2)):  # fmt: skip
+            v = view(name)
+            np.maximum(v, val, out=v)
+        arr = view("debris_flow__arrival_time")
+        new = np.isnan(arr) & (h >= prm.arrival_depth)
+        arr[new] = 0.0 if initial else time

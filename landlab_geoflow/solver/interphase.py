@@ -1,0 +1,277 @@
+"""The interphase interaction: drag, Coulomb friction and Manning, integrated exactly.
+
+Per particle, the local two-body problem of a solid and a water column (masses
+per area ``m_s = rho_s h_s``, ``m_w = rho_w h_w``) with the explicit accelerations
+frozen at their step means and the drag per unit base area ``F = C (v_w - v_s)``,
+``C = (h_w / n) n (1 - n)(rho_s - rho_w) g / (V_T n^m)``, is solved in closed form
+(:func:`landlab_geoflow.kernels.interaction.local_step`): the mixture velocity moves
+with the mean force and the relative velocity relaxes exponentially at rate
+``C (m_s + m_w) / (m_s m_w)``; a solid that friction can hold stays at rest, a moving
+solid that friction would reverse within the step stops. Manning's resistance of
+the water is applied implicitly after the solve.
+
+The other phase's velocity and acceleration at a particle are the particle's own
+values plus the difference of the two phases' Shepard interpolants at its position,
+both with the particle's kernel (smoothing errors cancel, so phases moving together
+see no relative velocity); a co-located partner of the other phase (seeded at the
+same point, within ``_PARTNER_RADIUS`` smoothing lengths) is blended in with weight
+``phi = (1 - (d / r)^2)^2``, so that partners solve the same local problem.
+
+Examples
+--------
+>>> import numpy as np
+>>> from landlab import RasterModelGrid
+>>> from landlab_geoflow import SPHTwoPhaseFlow
+>>> grid = RasterModelGrid((8, 8))
+>>> _ = grid.add_zeros("topographic__elevation", at="node")
+>>> for name, h in (("solid", 0.58), ("water", 0.42)):
+...     f = grid.add_zeros(f"debris_flow__release_{name}_thickness", at="node")
+...     f[(grid.x_of_node > 2) & (grid.x_of_node < 5)] = h
+>>> flow = SPHTwoPhaseFlow(grid)
+>>> i, j, phi = flow.interphase.partner_weights(flow.current_stage)
+>>> i.size, float(phi.min())
+(16, 1.0)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..kernels.basal import coulomb_deceleration, manning_implicit
+from ..kernels.closure import densities
+from ..kernels.interaction import drag_coefficient, interaction_update
+from ..kernels.sph_sums import apply_weights, shepard_weights
+
+__all__ = ["InteractionContext", "Interphase"]
+
+
+@dataclass
+class InteractionContext:
+    """Inputs of the exact solve at one evaluation: own values ``own_s`` (ns, 4) and
+    ``own_w`` (nw, 4) = (vx, vy, ax, ay), the other phase's values at each particle
+    ``w_at_s``, ``s_at_w``, the solids' friction at the water particles ``f_at_w``,
+    the other phase's heights ``hw_at``, ``hs_at``, the drag coefficients ``c_s``,
+    ``c_w``, the Shepard ``weights`` and the ``partners`` ``(i, j, phi)``."""
+
+    own_s: np.ndarray
+    own_w: np.ndarray
+    weights: tuple | None
+    partners: tuple = None
+    w_at_s: np.ndarray = None
+    s_at_w: np.ndarray = None
+    f_at_w: np.ndarray = None
+    hw_at: np.ndarray = None
+    hs_at: np.ndarray = None
+    c_s: np.ndarray = None
+    c_w: np.ndarray = None
+
+
+class Interphase:
+    """The exact drag/friction solve of both phases (see the module docstring)."""
+
+    _PARTNER_RADIUS = 0.1  # co-location radius, in smoothing lengths
+    _EPS = 1e-9  # speed (m/s) below which a solid counts as at rest
+
+    def __init__(self, params, domain, state):
+        self.params = params
+        self.domain = domain
+        self.state = state
+
+    def friction(self, d):
+        """Coulomb friction deceleration of each solid particle (m/s2, along the bed)."""
+        st, prm = self.state, self.params
+        ns = st.s.size
+        if ns == 0:
+            return np.zeros(0)
+        ds = d.s
+        sr = st.closure.upper_layer_saturation
+        _, _, _, rhop = densities(ds.n, ds.alpha, prm.solid_density, prm.water_density, sr)
+        return coulomb_deceleration(
+            np.full(ns, prm.tan_phi), rhop, ds.g_n, ds.h, st.dp_b, ds.sf, prm.solid_density,
+            ds.hp,
+        )  # fmt: skip
+
+    def interact(self, d, v0, abar, f_s, dt, weights=None, context=None, a1=None):
+        """Exact drag and Coulomb stopping, per particle, at evaluation ``d``.
+
+        ``context`` (returned by a call at the same evaluation ``d``, velocities
+        ``v0`` and friction ``f_s``, with accelerations ``a0``) and ``a1`` make this
+        call the corrector with ``abar = (a0 + a1) / 2``: the other phase's velocities,
+        heights, porosities and drag coefficients are those of the context, and
+        only ``a1`` is interpolated (the interpolants are linear in the values).
+        Returns ``(vs1, vsb, held, vw1, vwb, partners, context)``.
+        """
+        if context is None:
+            ctx = self.context(d, v0, abar, f_s, weights)
+        else:
+            own_s, own_w = context.own_s.copy(), context.own_w.copy()
+            a1_s, a1_w = np.column_stack((a1[0], a1[1])), np.column_stack((a1[2], a1[3]))
+            own_s[:, 2], own_s[:, 3] = abar[0], abar[1]
+            own_w[:, 2], own_w[:, 3] = abar[2], abar[3]
+            ctx = dataclasses.replace(context, own_s=own_s, own_w=own_w)
+            if own_s.shape[0] and own_w.shape[0]:
+                w_at_s, s_at_w = context.w_at_s.copy(), context.s_at_w.copy()
+                x_s, x_w = self.cross_values(a1_s, a1_w, ctx)
+                w_at_s[:, 2:4] = 0.5 * (w_at_s[:, 2:4] + x_s)
+                s_at_w[:, 2:4] = 0.5 * (s_at_w[:, 2:4] + x_w)
+                ctx.w_at_s, ctx.s_at_w = w_at_s, s_at_w
+        vs1, vsb, held, vw1, vwb = self.solve(d, ctx, f_s, dt)
+        return vs1, vsb, held, vw1, vwb, ctx.partners, ctx
+
+    def context(self, d, v0, acc, f_s, weights=None) -> InteractionContext:
+        """Inputs of the exact solve: own and other-phase velocities and
+        accelerations, heights and drag coefficients at both phases' particles."""
+        st, prm = self.state, self.params
+        ns, nw = st.s.size, st.w.size
+        rs, rw, g = prm.solid_density, prm.water_density, prm.gravity
+        own_s = np.ascontiguousarray(np.column_stack((v0[0], v0[1], acc[0], acc[1])))
+        own_w = np.ascontiguousarray(np.column_stack((v0[2], v0[3], acc[2], acc[3])))
+        ctx = InteractionContext(own_s=own_s, own_w=own_w, weights=weights)
+        e = np.zeros(0, dtype=np.int64)
+        if ns and nw:
+            ds, dw = d.s, d.w
+            if weights is None:  # the four Shepard interpolations' weights at this state
+                ctx.weights = self.shepard_weights(d)
+            # a co-located particle of the other phase carries that phase's value at
+            # the point: blend it in, so that partners solve the same local problem
+            i, j, phi = ctx.partners = self.partner_weights(d)
+            w_at_s, s_at_w, f_at_w = self.cross_values(own_s, own_w, ctx, f_s)
+            hw_at, hs_at = ds.hcross.copy(), dw.hcross.copy()
+            n_s, n_w = ds.n.copy(), dw.n.copy()
+            if i.size:
+                hw_at[i] = phi * dw.hp[j] + (1.0 - phi) * hw_at[i]
+                hs_at[j] = phi * ds.hp[i] + (1.0 - phi) * hs_at[j]
+                # and for the drag, both take the mean of the two closures' porosities
+                n_s[i] = (1.0 - 0.5 * phi) * ds.n[i] + 0.5 * phi * dw.n[j]
+                n_w[j] = (1.0 - 0.5 * phi) * dw.n[j] + 0.5 * phi * ds.n[i]
+        else:
+            w_at_s, s_at_w, f_at_w = np.zeros((ns, 4)), np.zeros((nw, 4)), np.zeros(nw)
+            hw_at, hs_at = np.zeros(ns), np.zeros(nw)
+            ctx.partners = (e, e, np.zeros(0))
+            n_s = d.s.n if ns else np.zeros(0)
+            n_w = d.w.n if nw else np.zeros(0)
+        ctx.w_at_s, ctx.s_at_w, ctx.f_at_w = w_at_s, s_at_w, f_at_w
+        ctx.hw_at, ctx.hs_at = hw_at, hs_at
+        vt, m = prm.terminal_velocity, prm.drag_exponent
+        if ns:
+            ctx.c_s = drag_coefficient(n_s, hw_at, rs, rw, g, vt, m)
+        if nw:
+            ctx.c_w = drag_coefficient(n_w, d.w.hp, rs, rw, g, vt, m)
+        return ctx
+
+    def cross_values(self, vals_s, vals_w, ctx, f_s=None):
+        """The other phase's values at each particle, ``(at solids, at water)``, and
+        with ``f_s`` also the solids' friction interpolated at the water particles.
+
+        Own value plus the difference of the two phases' Shepard interpolants with
+        the particle's kernel, blended with a co-located partner's value; linear in
+        the values. ``vals_s`` (ns, q) and ``vals_w`` (nw, q), C-contiguous.
+        """
+        (ss, ww, sw, ws), (w_ss, w_ww, w_sw, w_ws) = ctx.weights
+        q = vals_s.shape[1]
+        src = vals_s if f_s is None else np.ascontiguousarray(np.column_stack((vals_s, f_s)))
+        sm_ss = apply_weights(ss[0], ss[1], w_ss, vals_s)
+        sm_ws = apply_weights(sw[0], sw[1], w_sw, vals_w)
+        sm_ww = apply_weights(ww[0], ww[1], w_ww, vals_w)
+        sm_sw = apply_weights(ws[0], ws[1], w_ws, src)
+        w_at_s = vals_s + (sm_ws - sm_ss)
+        s_at_w = vals_w + (sm_sw[:, :q] - sm_ww)
+        i, j, phi = ctx.partners
+        if i.size:
+            p1, q1 = phi[:, None], 1.0 - phi[:, None]
+            w_at_s[i] = p1 * vals_w[j] + q1 * w_at_s[i]
+            s_at_w[j] = p1 * vals_s[i] + q1 * s_at_w[j]
+        if f_s is None:
+            return w_at_s, s_at_w
+        f_at_w = np.ascontiguousarray(sm_sw[:, q])
+        if i.size:
+            f_at_w[j] = phi * f_s[i] + (1.0 - phi) * f_at_w[j]
+        return w_at_s, s_at_w, f_at_w
+
+    def solve(self, d, ctx, f_s, dt):
+        """The exact two-body solve of both phases from an interaction context."""
+        st, prm = self.state, self.params
+        ns, nw = st.s.size, st.w.size
+        rs, rw, g = prm.solid_density, prm.water_density, prm.gravity
+        eps = self._EPS
+        vs1, vsb, held = np.zeros((ns, 2)), np.zeros((ns, 2)), np.zeros(ns, dtype=bool)
+        vw1, vwb = np.zeros((nw, 2)), np.zeros((nw, 2))
+        own_s, own_w, w_at_s, s_at_w = ctx.own_s, ctx.own_w, ctx.w_at_s, ctx.s_at_w
+
+        def cols(a, k):
+            return np.ascontiguousarray(a[:, k : k + 2])
+
+        if ns:
+            ds = d.s
+            vs1, vsb, held = interaction_update(
+                True, rs * ds.hp, rw * ctx.hw_at, ctx.c_s, cols(own_s, 0), cols(w_at_s, 0),
+                cols(own_s, 2), cols(w_at_s, 2), f_s, ds.bx, ds.by, dt, eps,
+            )  # fmt: skip
+        if nw:
+            dw = d.w
+            vw1, vwb, _ = interaction_update(
+                False, rs * ctx.hs_at, rw * dw.hp, ctx.c_w, cols(s_at_w, 0), cols(own_w, 0),
+                cols(s_at_w, 2), cols(own_w, 2), ctx.f_at_w, dw.bx, dw.by, dt, eps,
+            )  # fmt: skip
+            if prm.manning_n > 0.0:
+                bxw, byw = dw.bx, dw.by
+                vx, vy = vw1[:, 0].copy(), vw1[:, 1].copy()
+                vbx, vby = vwb[:, 0].copy(), vwb[:, 1].copy()
+                sp = np.sqrt(vx * vx + vy * vy + (bxw * vx + byw * vy) ** 2)
+                manning_implicit(vx, vy, vbx, vby, sp, dw.h / dw.sf, prm.manning_n, g, dt)
+                vw1 = np.column_stack((vx, vy))
+                vwb = np.column_stack((vbx, vby))
+        return vs1, vsb, held, vw1, vwb
+
+    def shepard_weights(self, d):
+        """Pair lists and Shepard weights of the interaction at evaluation ``d``:
+        solid->solid, water->water, water at solids, solids at water."""
+        st, dom = self.state, self.domain
+        s, w = st.s, st.w
+        kys, kyw = dom.ky(s.y), dom.ky(w.y)
+        per = dom.kernel_periods
+        lists = (d.s.pairs, d.w.pairs, d.sw, d.ws)
+        ms, mw = dom.sph_mass(s), dom.sph_mass(w)
+        args = (
+            (s.x, kys, d.s.ell, s.x, kys, ms, d.s.hp),
+            (w.x, kyw, d.w.ell, w.x, kyw, mw, d.w.hp),
+            (s.x, kys, d.s.ell, w.x, kyw, mw, d.w.hp),
+            (w.x, kyw, d.w.ell, s.x, kys, ms, d.s.hp),
+        )
+        wts = tuple(shepard_weights(*pl, *a, *per) for pl, a in zip(lists, args, strict=True))
+        return lists, wts
+
+    def partner_weights(self, d):
+        """Co-located solid/water partners and their blending weights at stage ``d``.
+
+        Particles of the two phases seeded at the same lattice point are partners.
+        Returns the current indices ``(i_solid, j_water)`` of the partners still
+        within ``_PARTNER_RADIUS`` mean smoothing lengths of each other and the
+        weight ``phi = (1 - (d / r)^2)^2`` (1 when co-located, 0 at the radius).
+        """
+        e = np.zeros(0, dtype=np.int64)
+        st, dom = self.state, self.domain
+        s, w = st.s, st.w
+        if s.size == 0 or w.size == 0 or st.partner.size == 0:
+            return e, e, np.zeros(0)
+        ell_s, ell_w = d.s.ell, d.w.ell
+        pid = st.partner[st.sid]
+        pos_w = np.full(max(int(st.wid.max()), int(st.partner.max())) + 1, -1, np.int64)
+        pos_w[st.wid] = np.arange(w.size)
+        i = np.flatnonzero(pid >= 0)
+        j = pos_w[pid[i]]
+        i, j = i[j >= 0], j[j >= 0]
+        ddx = s.x[i] - w.x[j]
+        if dom.perx:
+            ddx -= dom.period_x * np.round(ddx / dom.period_x)
+        ddy = dom.ky(s.y[i]) - dom.ky(w.y[j])
+        per_y = dom.kernel_periods[1]
+        if per_y > 0.0:
+            ddy -= per_y * np.round(ddy / per_y)
+        r = self._PARTNER_RADIUS * 0.5 * (ell_s[i] + ell_w[j])
+        q = (ddx * ddx + ddy * ddy) / (r * r)
+        near = q < 1.0
+        return i[near], j[near], (1.0 - q[near]) ** 2

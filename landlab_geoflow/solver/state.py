@@ -1,0 +1,150 @@
+"""Two-phase particle state: the solid and water particle sets and what follows them.
+
+:class:`TwoPhaseState` owns the two :class:`~landlab_geoflow.particles.ParticleSet`
+objects, their persistent ids, the co-located partner of each solid (the water
+particle seeded at the same point), the per-solid excess pore pressures handed
+over by PoreConsolidation, the per-id flags of the neighbour lists, the outflow
+tallies and the closure mode in use. Removing particles (open edges, drained
+water) and re-ordering them (spatial sorting) keep all of these aligned.
+
+Examples
+--------
+>>> import numpy as np
+>>> from landlab_geoflow.particles import ParticleSet
+>>> z, one = np.zeros(2), np.ones(2)
+>>> kw = dict(y=z, vx=z, vy=z, volume=one, height=one, smoothing_length=one)
+>>> s = ParticleSet("solid", x=np.array([0.0, 1.0]), **kw)
+>>> w = ParticleSet("water", x=np.array([1.0, 0.0]), **kw)
+>>> st = TwoPhaseState(s, w)
+>>> st.partner.tolist()
+[1, 0]
+>>> st.remove("s", np.array([True, False])), st.outflow_solid, st.sid.tolist()
+(True, 1.0, [1])
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..particles import ParticleSet
+from .parameters import ClosureMode
+
+__all__ = ["ReadOnlyParticles", "TwoPhaseState", "colocated_partners"]
+
+
+class ReadOnlyParticles:
+    """Read-only view of a particle set (arrays cannot be written)."""
+
+    def __init__(self, pset: ParticleSet, ids: np.ndarray):
+        self._p = pset
+        self._ids = ids
+
+    def _ro(self, arr):
+        view = arr.view()
+        view.flags.writeable = False
+        return view
+
+    x = property(lambda self: self._ro(self._p.x), doc="x position (m)")
+    y = property(lambda self: self._ro(self._p.y), doc="y position (m)")
+    vx = property(lambda self: self._ro(self._p.vx), doc="x velocity (m/s)")
+    vy = property(lambda self: self._ro(self._p.vy), doc="y velocity (m/s)")
+    volume = property(lambda self: self._ro(self._p.volume), doc="partial volume (m3)")
+    height = property(lambda self: self._ro(self._p.height), doc="partial height (m)")
+    smoothing_length = property(
+        lambda self: self._ro(self._p.smoothing_length), doc="SPH smoothing length (m)"
+    )
+    ids = property(lambda self: self._ro(self._ids), doc="persistent particle ids")
+
+    @property
+    def size(self) -> int:
+        """Number of particles."""
+        return self._p.size
+
+    def __len__(self):
+        return self._p.size
+
+
+def colocated_partners(solid, water):
+    """For each solid particle (by seeding index), the water particle seeded at the
+    same point, or -1."""
+    out = np.full(solid.size, -1, dtype=np.int64)
+    if solid.size == 0 or water.size == 0:
+        return out
+    # points as complex numbers: numpy sorts and searches them lexicographically
+    kw = water.x + 1j * water.y
+    order = np.argsort(kw, kind="stable")
+    sorted_w = kw[order]
+    ks = solid.x + 1j * solid.y
+    pos = np.minimum(np.searchsorted(sorted_w, ks), water.size - 1)
+    hit = sorted_w[pos] == ks
+    out[hit] = order[pos[hit]]
+    return out
+
+
+class TwoPhaseState:
+    """The particle sets of both phases and the per-particle data that follow them."""
+
+    def __init__(self, solid: ParticleSet, water: ParticleSet):
+        self.s, self.w = solid, water
+        self.sid = np.arange(solid.size, dtype=np.int64)
+        self.wid = np.arange(water.size, dtype=np.int64)
+        # by particle id: smoothing lengths that grew fast get the wider list bound
+        self.wide_s = np.zeros(solid.size, dtype=bool)
+        self.wide_w = np.zeros(water.size, dtype=bool)
+        self.partner = colocated_partners(solid, water)
+        self.dp_b = np.zeros(solid.size)  # basal excess pore pressure (Pa) per solid
+        self.dp_mean = np.zeros(solid.size)  # depth-averaged excess pore pressure (Pa)
+        self.outflow_solid = 0.0
+        self.outflow_water = 0.0
+        self.closure = ClosureMode()  # the closure in use (Dewatering selects it)
+
+    def phase(self, key):
+        """The particle set of phase ``key`` ("s" or "w")."""
+        return self.s if key == "s" else self.w
+
+    def remove(self, key, gone):
+        """Take the particles flagged ``gone`` out through an open edge (outflow
+        tallies); True if any."""
+        if not gone.any():
+            return False
+        p = self.phase(key)
+        vol = float(p.volume[gone].sum())
+        keep = ~gone
+        if key == "s":
+            self.outflow_solid += vol
+            self.s = p.select(keep)
+            self.sid = self.sid[keep]
+            self.dp_b = self.dp_b[keep]
+            self.dp_mean = self.dp_mean[keep]
+        else:
+            self.outflow_water += vol
+            self.w = p.select(keep)
+            self.wid = self.wid[keep]
+        return True
+
+    def keep_water(self, keep):
+        """Keep only the water particles flagged ``keep`` (no outflow tally)."""
+        self.w = self.w.select(keep)
+        self.wid = self.wid[keep]
+
+    def sort(self, cell, xmin, ymin):
+        """Re-order both phases by cell of side ``cell`` (memory locality of the pair
+        loops). Deterministic (positions only); ids and pore pressures follow."""
+        for key in ("s", "w"):
+            p = self.phase(key)
+            if p.size < 2:
+                continue
+            cx = np.floor((p.x - xmin) / cell).astype(np.int64)
+            cy = np.floor((p.y - ymin) / cell).astype(np.int64)
+            order = np.lexsort((p.x, cx, cy))
+            sorted_p = ParticleSet(p.phase, **{k: a[order] for k, a in p.arrays().items()})
+            if key == "s":
+                self.s = sorted_p
+                self.sid = self.sid[order]
+                self.dp_b = self.dp_b[order]
+                self.dp_mean = self.dp_mean[order]
+            else:
+                self.w = sorted_p
+                self.wid = self.wid[order]
+        self.wide_s[:] = False
+        self.wide_w[:] = False
