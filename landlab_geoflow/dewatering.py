@@ -3,7 +3,7 @@
 Once the porosity of the mixture reaches its floor ``n_min`` the skeleton
 cannot compact further and the mass desaturates from the top: a saturated
 lower layer of relative height ``alpha`` and an upper layer with water
-saturation ``S_r`` (air in the rest). Paper eqs 6-12 and 26-31; model-spec §3.
+saturation ``S_r`` (air in the rest). Paper eqs 6-12 and 26-31; docs/dewatering.md.
 
 The closure itself runs inside the flow at every particle and every RK stage
 (the momentum terms need it there); this component switches the flow from the

@@ -1,12 +1,12 @@
 """DrainageScreen: permeable bottom screens that drain the flowing mass through the bed.
 
 Over a screen (node field ``drainage_screen__mask``, 1 = screen) the base of
-the flow is drained (model-spec §5.2): the total basal pore pressure is zero,
-so the basal excess pore pressure is minus the hydrostatic one,
-``dp_b = -rho_w g_n alpha h``, and friction acts on the full total normal
-stress ``g_n h rho_bar``. Water leaves the flow through the screen
-(spec §5.6); every cubic metre removed from the water particles is accounted
-for in :attr:`DrainageScreen.drained_water_volume` and, per node, in
+the flow is drained (docs/drainage_screen.md, Drained base): the total basal
+pore pressure is zero, so the basal excess pore pressure is minus the
+hydrostatic one, ``dp_b = -rho_w g_n alpha h``, and friction acts on the full
+total normal stress ``g_n h rho_bar``. Water leaves the flow through the screen
+(docs/drainage_screen.md, Water outflow); every cubic metre removed from the
+water particles is accounted for in :attr:`DrainageScreen.drained_water_volume` and, per node, in
 ``drainage_screen__drained_water_depth``.
 
 Drainage law (documented choice; the paper gives none)
@@ -21,7 +21,7 @@ base and what the screen passes::
   (k the soil's hydraulic conductivity, consistent with the column's c_v);
   without a PoreConsolidation column the steady drained column is assumed:
   ``d(dp)/dx3 = rho_w g_n``, i.e. ``q_soil = k g_n / g`` with k from the flow's
-  terminal velocity by the drag-Darcy identity (spec §6.1).
+  terminal velocity by the drag-Darcy identity (docs/flow.md, Drag).
 * ``q_screen`` is the screen's capacity under a unit hydraulic gradient
   (gravity drainage through the openings): its hydraulic conductivity
   ``screen_permeability`` (m/s) times its open-area ratio.
@@ -197,11 +197,7 @@ class DrainageScreen(Component):
             cv = self._pore.consolidation_coefficient_at_particles
             q = cv / self._pore.oedometric_modulus * grad
         else:
-            n = np.clip(st["n"], 1e-6, 1.0 - 1e-6)
-            m = f.drag_exponent
-            rs, rw = f.solid_density, f.water_density
-            k = n ** (m + 1.0) * rw * f.terminal_velocity / ((1.0 - n) * (rs - rw))
-            q = k * st["g_n"] / f.gravity
+            q = f.drag_permeability(st["n"]) * st["g_n"] / f.gravity
         return np.where(st["alpha"] * st["h"] > 0.0, np.maximum(q, 0.0), 0.0)
 
     def _drain(self, dt):

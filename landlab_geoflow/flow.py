@@ -10,30 +10,32 @@ which in turn call the numba kernels of :mod:`landlab_geoflow.kernels`.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from landlab import Component, RasterModelGrid
 
 from .citation import CITATION
-from .kernels.closure import densities
-from .kernels.sph_sums import point_interpolate
 from .particles import RELEASE_SOLID, RELEASE_WATER, seed_particles
 from .solver.domain import Domain
-from .solver.grid_output import GridOutput
+from .solver.grid_output import OUTPUT_FIELDS, GridOutput, sample_points
 from .solver.integrator import make_integrator
-from .solver.interphase import Interphase
+from .solver.interphase import Interphase, drag_permeability
 from .solver.neighbour_lists import NeighbourLists
-from .solver.parameters import ClosureMode, FlowParameters, check
-from .solver.stage import Stage, StageEvaluator
+from .solver.parameters import ClosureMode, FlowParameters
+from .solver.stage import Stage, StageEvaluator, closure_report
 from .solver.state import ReadOnlyParticles, TwoPhaseState
+from .solver.time_step import time_step_limiter
 from .solver.timings import Timings
 
 __all__ = ["SPHTwoPhaseFlow"]
 
 
-def _out(units, doc, dtype=float, optional=False, intent="out"):
-    return dict(dtype=dtype, intent=intent, optional=optional, units=units, mapping="node", doc=doc)
+def _settable(name, doc):
+    """A parameter property, validated and applied from the next step on when set."""
+
+    def setter(self, value):
+        self._set_parameter(name, value)
+
+    return property(lambda self: getattr(self._params, name), setter, doc=doc)
 
 
 class SPHTwoPhaseFlow(Component):
@@ -42,12 +44,12 @@ class SPHTwoPhaseFlow(Component):
     Two sets of SPH particles move in the horizontal plane over
     ``topographic__elevation`` (DEM mode: vertical heights, bed-normal gravity
     ``g_eff`` with the curvature term, constraint acceleration from the bed
-    gradient; model-spec §8.2). Heights come from SPH summation with variable
+    gradient; docs/flow.md, Terrain). Heights come from SPH summation with variable
     smoothing length (Rodriguez-Paz & Bonet 2005); momentum follows the
-    corrected equations (M1)/(M2) of the spec (§4.2, §7.3); basal resistance is
+    corrected momentum equations (docs/flow.md, Momentum); basal resistance is
     Coulomb friction on the effective stress (with an optional Voellmy turbulent
     term) for the solid and Manning's law for the water; the drag (paper eq 35)
-    and Coulomb stopping are integrated exactly (spec §4.3, §6). Time
+    and Coulomb stopping are integrated exactly (docs/flow.md, Drag). Time
     integration is velocity Verlet for the explicit forces (one force evaluation
     per step; classic RK4 and the midpoint rule are options).
 
@@ -105,8 +107,8 @@ class SPHTwoPhaseFlow(Component):
     pressure_gravity : {"bed_normal", "vertical"}
         Gravity in the pressures and basal stresses in DEM mode: the bed-normal
         ``g_eff = (g + w.K.w) / (1 + |grad b|^2)`` (default; consistent with
-        bed-normal thin-layer theory on slopes, spec §8.2) or plain ``g`` (the
-        shallow-water form, exactly well balanced for a lake at rest; spec V12).
+        bed-normal thin-layer theory on slopes, docs/flow.md, Terrain) or plain ``g`` (the
+        shallow-water form, exactly well balanced for a lake at rest, case V12).
     wall_correction : bool
         Divide the SPH heights of particles next to CLOSED nodes by the fraction of
         their kernel over open cells (default True), so that walls do not lower the
@@ -189,22 +191,7 @@ class SPHTwoPhaseFlow(Component):
             mapping="node",
             doc="Vertical partial thickness of water released at the start (water volume per area)",
         ),
-        "debris_flow__depth": _out("m", "Total vertical flow depth (solid, water and air)"),
-        "debris_flow__solid_depth": _out("m", "Vertical partial depth of the solid phase"),
-        "debris_flow__water_depth": _out("m", "Vertical partial depth of the water phase"),
-        "debris_flow__x_velocity": _out("m/s", "Flow velocity in x (solid where present)"),
-        "debris_flow__y_velocity": _out("m/s", "Flow velocity in y (solid where present)"),
-        "debris_flow__speed": _out("m/s", "Horizontal flow speed (solid where present)"),
-        "debris_flow__porosity": _out("-", "Depth-averaged porosity of the flowing mixture"),
-        "debris_flow__basal_pore_pressure": _out("Pa", "Total pore pressure at the flow base"),
-        "debris_flow__maximum_depth": _out("m", "Running maximum of debris_flow__depth"),
-        "debris_flow__maximum_speed": _out("m/s", "Running maximum of debris_flow__speed"),
-        "debris_flow__maximum_impact_pressure": _out(
-            "Pa", "Running maximum of bulk density times speed squared"
-        ),
-        "debris_flow__arrival_time": _out(
-            "s", "First time the depth exceeded the arrival threshold (NaN: never)"
-        ),
+        **OUTPUT_FIELDS,
     }
 
     def __init__(
@@ -298,41 +285,19 @@ class SPHTwoPhaseFlow(Component):
         self._build_rooms(self._output)
         self._stale = True
 
-    @property
-    def basal_friction_angle(self) -> float:
-        """Basal friction angle of the solid (degrees, in [0, 90)); settable between steps."""
-        return self._params.basal_friction_angle
-
-    @basal_friction_angle.setter
-    def basal_friction_angle(self, value):
-        self._set_parameter("basal_friction_angle", value)
-
-    @property
-    def manning_n(self) -> float:
-        """Manning coefficient of the water (s m^-1/3, >= 0); settable between steps."""
-        return self._params.manning_n
-
-    @manning_n.setter
-    def manning_n(self, value):
-        self._set_parameter("manning_n", value)
-
-    @property
-    def turbulence_coefficient(self) -> float | None:
-        """Voellmy xi (m/s2) or None (off); settable between steps."""
-        return self._params.turbulence_coefficient
-
-    @turbulence_coefficient.setter
-    def turbulence_coefficient(self, value):
-        self._set_parameter("turbulence_coefficient", value)
-
-    @property
-    def cfl(self) -> float:
-        """Courant number of :meth:`calc_time_step` (in (0, 1]); settable between steps."""
-        return self._params.cfl
-
-    @cfl.setter
-    def cfl(self, value):
-        self._set_parameter("cfl", check("cfl", value))
+    basal_friction_angle = _settable(
+        "basal_friction_angle",
+        "Basal friction angle of the solid (degrees, in [0, 90)); settable between steps.",
+    )
+    manning_n = _settable(
+        "manning_n", "Manning coefficient of the water (s m^-1/3, >= 0); settable between steps."
+    )
+    turbulence_coefficient = _settable(
+        "turbulence_coefficient", "Voellmy xi (m/s2) or None (off); settable between steps."
+    )
+    cfl = _settable(
+        "cfl", "Courant number of :meth:`calc_time_step` (in (0, 1]); settable between steps."
+    )
 
     @property
     def solid_particles(self):
@@ -366,19 +331,20 @@ class SPHTwoPhaseFlow(Component):
         """Gravitational acceleration g (m/s2)."""
         return self._params.gravity
 
-    @property
-    def terminal_velocity(self) -> float:
-        """Terminal (settling) velocity V_T of the drag law (m/s); settable between steps."""
-        return self._params.terminal_velocity
-
-    @terminal_velocity.setter
-    def terminal_velocity(self, value):
-        self._set_parameter("terminal_velocity", value)
+    terminal_velocity = _settable(
+        "terminal_velocity",
+        "Terminal (settling) velocity V_T of the drag law (m/s); settable between steps.",
+    )
 
     @property
     def drag_exponent(self) -> float:
         """Exponent m of the drag law (eq 35)."""
         return self._params.drag_exponent
+
+    def drag_permeability(self, porosity):
+        """Darcy permeability (m/s) equivalent to the drag law at ``porosity``:
+        ``k = n^(m+1) rho_w V_T / ((1 - n)(rho_s - rho_w))`` (n clipped to (0, 1))."""
+        return drag_permeability(porosity, self._params)
 
     @property
     def closure(self) -> ClosureMode:
@@ -443,27 +409,8 @@ class SPHTwoPhaseFlow(Component):
         """Closure and bed data at the solid particles (copies): ``n``, ``alpha``, ``h``
         (total height), ``hs``, ``hw``, ``g_n``, ``slope_factor`` and the densities
         ``rho_1``, ``rho_2``, ``rho_bar``, ``rho_prime``."""
-        c = self._stage.s
-        if c is None:
-            e = np.zeros(0)
-            keys = ("n", "alpha", "h", "hs", "hw", "g_n", "slope_factor", "rho_1", "rho_2",
-                    "rho_bar", "rho_prime")  # fmt: skip
-            return {k: e.copy() for k in keys}
-        prm, sr = self._params, self._state.closure.upper_layer_saturation
-        rho1, rho2, rhob, rhop = densities(c.n, c.alpha, prm.solid_density, prm.water_density, sr)
-        return dict(
-            n=c.n.copy(),
-            alpha=c.alpha.copy(),
-            h=c.h.copy(),
-            hs=c.hp.copy(),
-            hw=c.hcross.copy(),
-            g_n=c.g_n.copy(),
-            slope_factor=c.sf.copy(),
-            rho_1=rho1,
-            rho_2=rho2,
-            rho_bar=rhob,
-            rho_prime=rhop,
-        )
+        sr = self._state.closure.upper_layer_saturation
+        return closure_report(self._stage.s, self._params, sr)
 
     def sample(self, x, y, phase: str = "water"):
         """SPH height and velocity of one phase at arbitrary points (gauges, profiles).
@@ -483,22 +430,7 @@ class SPHTwoPhaseFlow(Component):
         if phase not in ("solid", "water"):
             raise ValueError(f"phase must be 'solid' or 'water', got {phase!r}")
         p = self._state.s if phase == "solid" else self._state.w
-        x = np.ascontiguousarray(np.atleast_1d(x), dtype=np.float64)
-        y = np.ascontiguousarray(np.atleast_1d(y), dtype=np.float64)
-        if x.shape != y.shape or x.ndim != 1:
-            raise ValueError("x and y must be 1-D and of the same shape")
-        if p.size == 0 or x.size == 0:
-            z = np.zeros(x.size)
-            return z, z.copy(), z.copy()
-        dom = self._domain
-        ky, kpy = dom.ky(y), dom.ky(p.y)
-        st, ix = self._lists.pairs(x, ky, np.zeros(x.size), p.x, kpy, p.smoothing_length, 2.0)
-        vals = np.ascontiguousarray(np.column_stack((p.vx, p.vy)))
-        h, mean = point_interpolate(
-            st, ix, x, ky, p.x, kpy, dom.sph_mass(p), p.height, p.smoothing_length, vals,
-            *dom.kernel_periods,
-        )  # fmt: skip
-        return h, mean[:, 0].copy(), mean[:, 1].copy()
+        return sample_points(p, x, y, self._domain, self._lists)
 
     # ------------------------------------------------------------ coupling API
     def set_pore_pressure(self, basal_excess, mean_excess):
@@ -553,22 +485,10 @@ class SPHTwoPhaseFlow(Component):
         removed : ndarray
             Volume removed from each particle (m3), in the order given.
         """
-        w = self._state.w
-        dv = np.ascontiguousarray(volume, dtype=np.float64)
-        if dv.shape != (w.size,):
-            raise ValueError(f"volume needs one value per water particle ({w.size})")
-        if not np.all(np.isfinite(dv)) or np.any(dv < 0.0) or np.any(dv > w.volume):
-            raise ValueError("volume must be finite and in [0, particle volume]")
-        if w.size == 0 or not np.any(dv > 0.0):
-            return np.zeros(w.size)
-        left = w.volume - dv
-        gone = left <= 1e-12 * w.volume
-        removed = np.where(gone, w.volume, dv)
-        w.volume = np.where(gone, 0.0, left)
-        if gone.any():
-            self._state.keep_water(~gone)
-        self._update_stage()
-        self._push_to_grid()
+        removed = self._state.take_water(volume)
+        if np.any(removed > 0.0):
+            self._update_stage()
+            self._push_to_grid()
         return removed
 
     def set_closure(
@@ -596,43 +516,11 @@ class SPHTwoPhaseFlow(Component):
         return min(self._params.max_time_step, self.time_step_limiter()["dt"])
 
     def time_step_limiter(self) -> dict:
-        """The particle that sets :meth:`calc_time_step` and the term that does.
-
-        Returns
-        -------
-        dict
-            ``dt`` (s, before ``max_time_step``), ``phase`` ("solid"/"water"),
-            ``index`` (current array index), ``id`` (persistent id), ``term``
-            ("sph": wave speed plus compression, or "terrain": bed cells per step),
-            ``smoothing_length``, ``wave_speed``, ``compression_speed`` and
-            ``speed`` (m/s) of that particle.
-        """
-        best = dict(dt=math.inf, phase=None, index=-1, id=-1, term=None, smoothing_length=0.0,
-                    wave_speed=0.0, compression_speed=0.0, speed=0.0)  # fmt: skip
-        st, cfl = self._state, self._params.cfl
-        for key, p, ids in (("s", st.s, st.sid), ("w", st.w, st.wid)):
-            c = self._stage.phase(key) if p.size else None
-            if c is None:
-                continue
-            speed = np.sqrt(p.vx**2 + p.vy**2) * c.sf
-            wave = np.sqrt(np.maximum(c.g_n * c.h, 0.0))
-            dt_sph = cfl * c.ell / (wave + c.umax + 1e-12)
-            dt_bed = cfl * self._grid.dx / (speed + 1e-12)
-            dt_i = np.minimum(dt_sph, dt_bed)
-            i = int(np.argmin(dt_i))
-            if dt_i[i] < best["dt"]:
-                best = dict(
-                    dt=float(dt_i[i]),
-                    phase="solid" if key == "s" else "water",
-                    index=i,
-                    id=int(ids[i]),
-                    term="sph" if dt_sph[i] <= dt_bed[i] else "terrain",
-                    smoothing_length=float(c.ell[i]),
-                    wave_speed=float(wave[i]),
-                    compression_speed=float(c.umax[i]),
-                    speed=float(speed[i]),
-                )
-        return best
+        """The particle that sets :meth:`calc_time_step` and the term that does: see
+        :func:`landlab_geoflow.solver.time_step.time_step_limiter` (``dt`` before
+        ``max_time_step``, ``phase``, ``index``, ``id``, ``term``, ``smoothing_length``,
+        ``wave_speed``, ``compression_speed``, ``speed``)."""
+        return time_step_limiter(self._stage, self._state, self._params.cfl, self._grid.dx)
 
     def run_one_step(self, dt):
         """Advance by ``dt`` seconds, sub-stepping at the stable step; returns ``dt``."""

@@ -2,9 +2,10 @@
 
 A 1-D finite-difference column along the bed normal follows every solid
 particle of an :class:`~landlab_geoflow.flow.SPHTwoPhaseFlow` and carries the
-excess pore pressure of its saturated layer (paper eqs 5, 32, 38; model-spec
-§5). After each step the basal value (which weakens Coulomb friction) and the
-depth average (which enters the pressure terms) are handed to the flow. The
+excess pore pressure of its saturated layer (paper eqs 5, 32, 38; theory:
+docs/pore_consolidation.md). After each step the basal value (which weakens
+Coulomb friction) and the depth average (which enters the pressure terms) are
+handed to the flow. The
 numerics are the pure kernels of :mod:`landlab_geoflow.kernels.consolidation`.
 """
 
@@ -29,7 +30,7 @@ from .kernels.consolidation import (
 __all__ = ["PoreConsolidation"]
 
 _SCHEMES = {"implicit": 1, "trbdf2": 1, "backward_euler": 0, "ftcs": -1}
-_FTCS_R_MAX = 0.45  # spec §5.5: n_sub = ceil(dt / (0.45 dz^2 / c_v))
+_FTCS_R_MAX = 0.45  # explicit sub-steps n_sub = ceil(dt / (0.45 dz^2 / c_v)) (docs: Scheme)
 _DRY = 1e-9  # columns with alpha h below this (m) are dry and carry no pressure
 
 
@@ -41,7 +42,8 @@ class PoreConsolidation(Component):
     """Excess pore-pressure columns attached to the solid particles of a flow.
 
     Each solid particle carries ``n_levels`` nodes on ``zeta = x3/(alpha h)`` in
-    [0, 1] (bed to water table). Per step ``dt`` the column solves (spec §5.1)::
+    [0, 1] (bed to water table). Per step ``dt`` the column solves
+    (docs/pore_consolidation.md, Equation)::
 
         dp/dt|_zeta = g_n dh/dt [(1 - alpha) rho_2 + alpha rho'_1 (1 - zeta)]
                       + c_v / (alpha h)^2 d2p/dzeta2 - E_m / (1 - n) dn/dt
@@ -67,14 +69,15 @@ class PoreConsolidation(Component):
         Hydraulic conductivity k (m/s), positive: ``c_v = k E_m / (rho_w g)``.
         With neither ``consolidation_coefficient`` nor ``permeability``, k comes
         per particle from the flow's terminal velocity by the drag-Darcy
-        identity ``k = n^(m+1) rho_w V_T / ((1-n)(rho_s-rho_w))`` (spec §6.1).
+        identity ``k = n^(m+1) rho_w V_T / ((1-n)(rho_s-rho_w))`` (docs/flow.md, Drag).
     n_levels : int
         Nodes per column (>= 3).
     initial_pore_pressure_ratio : float, str or array
         r_u0 in [0, 1]: the initial excess pressure is ``r_u0`` times the
         effective overburden, ``r_u0 g_n h [(1-alpha) rho_2 + alpha rho'_1 (1-zeta)]``
-        (0 hydrostatic, 1 fully liquefied; spec §5.3). A node field name or an
-        array of node values gives r_u0 at the node nearest each particle.
+        (0 hydrostatic, 1 fully liquefied; docs/pore_consolidation.md, Initial
+        condition). A node field name or an array of node values gives r_u0 at
+        the node nearest each particle.
     scheme : {"implicit", "backward_euler", "ftcs"}
         "implicit" (default): TR-BDF2, second order and L-stable, one
         tridiagonal pair of solves per column and call; "backward_euler";
@@ -85,7 +88,7 @@ class PoreConsolidation(Component):
         noise) into 10 Pa, and the explicit flow-column coupling through it is
         unstable at SPH time steps (it acts as a horizontal consolidation with
         diffusivity ~ k E_m / (rho_w g); see the theory page). True switches it
-        on (verified alone, model-spec V4 d).
+        on (verified alone, case V4 d, docs/pore_consolidation.md).
 
     Notes
     -----
@@ -95,7 +98,8 @@ class PoreConsolidation(Component):
     Peclet number ``Pe = h V_T / c_v``, the consolidation time ``h^2 / c_v``
     over the phase-separation time ``h / V_T``: ``Pe << 1`` means pore pressure
     dissipates faster than the phases separate (the paper's sentence on its
-    Fig. 10b reads the other way round; spec §5.1). The flow itself writes
+    Fig. 10b reads the other way round; docs/pore_consolidation.md, Boundary
+    conditions). The flow itself writes
     ``debris_flow__basal_pore_pressure`` at every sub-step; this component
     rewrites it where there is solid, with the pressures just computed. Theory,
     choices and verification: ``docs/pore_consolidation.md``.
@@ -130,14 +134,6 @@ class PoreConsolidation(Component):
     _unit_agnostic = False
     _cite_as = CITATION
     _info = {
-        "topographic__elevation": dict(
-            dtype=float,
-            intent="in",
-            optional=False,
-            units="m",
-            mapping="node",
-            doc="Land surface topographic elevation",
-        ),
         "debris_flow__basal_pore_pressure": _node("Pa", "Total pore pressure at the flow base"),
         "debris_flow__basal_excess_pore_pressure": _node(
             "Pa", "Excess (over hydrostatic) pore pressure at the flow base"
@@ -266,7 +262,7 @@ class PoreConsolidation(Component):
             self._store_drained = np.concatenate((self._store_drained, np.zeros(grow, bool)))
             self._store_init = np.concatenate((self._store_init, np.zeros(grow, bool)))
         new = ~self._store_init[ids]
-        if new.any():  # initial profile, spec §5.3
+        if new.any():  # initial profile, docs/pore_consolidation.md, Initial condition
             sel = np.flatnonzero(new)
             ru = self._ru0[self._nearest_nodes(np.asarray(s.x)[sel], np.asarray(s.y)[sel])]
             alpha, h = st["alpha"][sel], st["h"][sel]
@@ -296,11 +292,8 @@ class PoreConsolidation(Component):
             self._cv = np.full(m, self._cv_const)
         else:
             f = self._flow
-            n = np.clip(st["n"], 1e-6, 1.0 - 1e-6)
-            rho_s, rho_w = f.solid_density, f.water_density
-            k = n ** (f.drag_exponent + 1.0) * rho_w * f.terminal_velocity
-            k /= (1.0 - n) * (rho_s - rho_w)
-            self._cv = k * self._em / (rho_w * f.gravity)
+            k = f.drag_permeability(st["n"])
+            self._cv = k * self._em / (f.water_density * f.gravity)
         with np.errstate(divide="ignore", invalid="ignore"):
             pe = st["h"] * self._flow.terminal_velocity / self._cv
         self._pe = np.where(self._cv > 0.0, pe, np.inf)
@@ -385,7 +378,7 @@ class PoreConsolidation(Component):
         ``mask`` is boolean, one value per current solid particle; it is stored by
         particle id and applies from the next :meth:`run_one_step` until set
         again. A drained base holds ``p_b = -rho_w g_n alpha h`` (zero total pore
-        pressure, spec §5.2); the others are impermeable.
+        pressure, docs/drainage_screen.md, Drained base); the others are impermeable.
         """
         self._sync(self._flow.solid_state)
         m = np.asarray(mask)

@@ -40,9 +40,55 @@ import numpy as np
 
 from ..grid_transfer import TransferError
 from ..kernels.closure import closure, densities
+from ..kernels.sph_sums import point_interpolate
 from ..kernels.transfer import scatter_columns_to_nodes
 
-__all__ = ["GridOutput"]
+__all__ = ["OUTPUT_FIELDS", "GridOutput", "sample_points"]
+
+
+def _out(units, doc):
+    return dict(dtype=float, intent="out", optional=False, units=units, mapping="node", doc=doc)
+
+
+# the node fields this room writes (the flow's ``_info`` outputs)
+OUTPUT_FIELDS = {
+    "debris_flow__depth": _out("m", "Total vertical flow depth (solid, water and air)"),
+    "debris_flow__solid_depth": _out("m", "Vertical partial depth of the solid phase"),
+    "debris_flow__water_depth": _out("m", "Vertical partial depth of the water phase"),
+    "debris_flow__x_velocity": _out("m/s", "Flow velocity in x (solid where present)"),
+    "debris_flow__y_velocity": _out("m/s", "Flow velocity in y (solid where present)"),
+    "debris_flow__speed": _out("m/s", "Horizontal flow speed (solid where present)"),
+    "debris_flow__porosity": _out("-", "Depth-averaged porosity of the flowing mixture"),
+    "debris_flow__basal_pore_pressure": _out("Pa", "Total pore pressure at the flow base"),
+    "debris_flow__maximum_depth": _out("m", "Running maximum of debris_flow__depth"),
+    "debris_flow__maximum_speed": _out("m/s", "Running maximum of debris_flow__speed"),
+    "debris_flow__maximum_impact_pressure": _out(
+        "Pa", "Running maximum of bulk density times speed squared"
+    ),
+    "debris_flow__arrival_time": _out(
+        "s", "First time the depth exceeded the arrival threshold (NaN: never)"
+    ),
+}
+
+
+def sample_points(p, x, y, domain, lists):
+    """SPH height and Shepard-mean velocity of particle set ``p`` at points ``(x, y)``
+    (m; zero where no particle reaches): ``(height, vx, vy)``."""
+    x = np.ascontiguousarray(np.atleast_1d(x), dtype=np.float64)
+    y = np.ascontiguousarray(np.atleast_1d(y), dtype=np.float64)
+    if x.shape != y.shape or x.ndim != 1:
+        raise ValueError("x and y must be 1-D and of the same shape")
+    if p.size == 0 or x.size == 0:
+        z = np.zeros(x.size)
+        return z, z.copy(), z.copy()
+    ky, kpy = domain.ky(y), domain.ky(p.y)
+    st, ix = lists.pairs(x, ky, np.zeros(x.size), p.x, kpy, p.smoothing_length, 2.0)
+    vals = np.ascontiguousarray(np.column_stack((p.vx, p.vy)))
+    h, mean = point_interpolate(
+        st, ix, x, ky, p.x, kpy, domain.sph_mass(p), p.height, p.smoothing_length, vals,
+        *domain.kernel_periods,
+    )  # fmt: skip
+    return h, mean[:, 0].copy(), mean[:, 1].copy()
 
 
 class GridOutput:

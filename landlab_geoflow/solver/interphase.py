@@ -45,7 +45,25 @@ from ..kernels.closure import densities
 from ..kernels.interaction import drag_coefficient, interaction_update
 from ..kernels.sph_sums import apply_weights, shepard_weights
 
-__all__ = ["InteractionContext", "Interphase"]
+__all__ = ["InteractionContext", "Interphase", "drag_permeability"]
+
+
+def drag_permeability(n, params):
+    """Darcy permeability (m/s) equivalent to the drag law at porosity ``n``.
+
+    Darcy seepage ``q = n (v_w - v_s)`` through a held skeleton under a head
+    gradient equals the drag's terminal relative velocity when
+    ``k = n^(m+1) rho_w V_T / ((1 - n)(rho_s - rho_w))``; ``n`` is clipped to
+    ``[1e-6, 1 - 1e-6]``.
+
+    >>> from landlab_geoflow.solver.parameters import FlowParameters
+    >>> float(drag_permeability(0.4, FlowParameters(terminal_velocity=5.0)))
+    0.9523809523809526
+    """
+    n = np.clip(n, 1e-6, 1.0 - 1e-6)
+    rho_s, rho_w = params.solid_density, params.water_density
+    k = n ** (params.drag_exponent + 1.0) * rho_w * params.terminal_velocity
+    return k / ((1.0 - n) * (rho_s - rho_w))
 
 
 @dataclass

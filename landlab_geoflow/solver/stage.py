@@ -42,7 +42,7 @@ from ..kernels.forces import momentum_sum, pressure_coefficients, terrain_accele
 from ..kernels.sph_sums import cross_height, height_newton, shepard
 from .neighbour_lists import StepLists
 
-__all__ = ["BED_KEYS", "PhaseStage", "Stage", "StageEvaluator"]
+__all__ = ["BED_KEYS", "PhaseStage", "Stage", "StageEvaluator", "closure_report"]
 
 BED_KEYS = ("bx", "by", "bxx", "bxy", "byy", "g_n", "sf")
 
@@ -84,6 +84,22 @@ class PhaseStage:
     def bed(self) -> dict:
         """The bed data as keyword arguments."""
         return {k: getattr(self, k) for k in BED_KEYS}
+
+
+def closure_report(c, params, s_r) -> dict:
+    """Closure and bed data of phase stage ``c`` (copies; empty arrays for None):
+    ``n``, ``alpha``, ``h``, ``hs``, ``hw``, ``g_n``, ``slope_factor`` and the densities
+    ``rho_1``, ``rho_2``, ``rho_bar``, ``rho_prime``."""
+    if c is None:
+        e = np.zeros(0)
+        keys = ("n", "alpha", "h", "hs", "hw", "g_n", "slope_factor", "rho_1", "rho_2",
+                "rho_bar", "rho_prime")  # fmt: skip
+        return {k: e.copy() for k in keys}
+    rho1, rho2, rhob, rhop = densities(c.n, c.alpha, params.solid_density,
+                                       params.water_density, s_r)  # fmt: skip
+    return dict(n=c.n.copy(), alpha=c.alpha.copy(), h=c.h.copy(), hs=c.hp.copy(),
+                hw=c.hcross.copy(), g_n=c.g_n.copy(), slope_factor=c.sf.copy(), rho_1=rho1,
+                rho_2=rho2, rho_bar=rhob, rho_prime=rhop)  # fmt: skip
 
 
 @dataclass

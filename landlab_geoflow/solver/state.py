@@ -122,10 +122,26 @@ class TwoPhaseState:
             self.wid = self.wid[keep]
         return True
 
-    def keep_water(self, keep):
-        """Keep only the water particles flagged ``keep`` (no outflow tally)."""
-        self.w = self.w.select(keep)
-        self.wid = self.wid[keep]
+    def take_water(self, volume):
+        """Take ``volume`` (m3, one value per water particle, each in [0, particle
+        volume]) out of the water particles (no outflow tally); a particle left with
+        less than 1e-12 of its volume goes whole. Returns the volume removed from each."""
+        w = self.w
+        dv = np.ascontiguousarray(volume, dtype=np.float64)
+        if dv.shape != (w.size,):
+            raise ValueError(f"volume needs one value per water particle ({w.size})")
+        if not np.all(np.isfinite(dv)) or np.any(dv < 0.0) or np.any(dv > w.volume):
+            raise ValueError("volume must be finite and in [0, particle volume]")
+        if w.size == 0 or not np.any(dv > 0.0):
+            return np.zeros(w.size)
+        left = w.volume - dv
+        gone = left <= 1e-12 * w.volume
+        removed = np.where(gone, w.volume, dv)
+        w.volume = np.where(gone, 0.0, left)
+        if gone.any():
+            self.w = w.select(~gone)
+            self.wid = self.wid[~gone]
+        return removed
 
     def sort(self, cell, xmin, ymin):
         """Re-order both phases by cell of side ``cell`` (memory locality of the pair

@@ -1,0 +1,73 @@
+"""The stable time step and the particle that sets it.
+
+Per particle ``i`` of either phase::
+
+    dt_i = cfl * min( l_i / (sqrt(g_n h_i) + u_i),  dx / |V_i| )
+
+``l_i`` the smoothing length, ``sqrt(g_n h_i)`` the wave speed of the total height,
+``u_i`` the largest normal approach speed of a neighbour (compression; from the
+momentum sum), ``|V_i|`` the speed along the bed and ``dx`` the grid spacing (no
+particle crosses more than ``cfl`` of a bed cell per step). The absolute speed does
+not enter the SPH term: a translating column needs no shorter step, only its
+neighbours' approach does. The step is the smallest ``dt_i``, capped at
+``max_time_step``.
+
+Examples
+--------
+>>> from landlab import RasterModelGrid
+>>> from landlab_geoflow import SPHTwoPhaseFlow
+>>> grid = RasterModelGrid((8, 12))
+>>> _ = grid.add_zeros("topographic__elevation", at="node")
+>>> hs = grid.add_zeros("debris_flow__release_solid_thickness", at="node")
+>>> hs[(grid.x_of_node > 2) & (grid.x_of_node < 7)] = 1.0
+>>> lim = SPHTwoPhaseFlow(grid).time_step_limiter()  # at rest: 0.3 l / sqrt(g h), l = 1.2 m
+>>> lim["phase"], lim["term"], round(lim["dt"], 4), round(lim["wave_speed"], 3)
+('solid', 'sph', 0.1154, 3.126)
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["time_step_limiter"]
+
+
+def time_step_limiter(stage, state, cfl, dx) -> dict:
+    """The particle with the smallest ``dt_i`` (see the module docstring).
+
+    Returns
+    -------
+    dict
+        ``dt`` (s, before ``max_time_step``), ``phase`` ("solid"/"water"),
+        ``index`` (current array index), ``id`` (persistent id), ``term``
+        ("sph": wave speed plus compression, or "terrain": bed cells per step),
+        ``smoothing_length``, ``wave_speed``, ``compression_speed`` and
+        ``speed`` (m/s) of that particle.
+    """
+    best = dict(dt=math.inf, phase=None, index=-1, id=-1, term=None, smoothing_length=0.0,
+                wave_speed=0.0, compression_speed=0.0, speed=0.0)  # fmt: skip
+    for key, p, ids in (("s", state.s, state.sid), ("w", state.w, state.wid)):
+        c = stage.phase(key) if p.size else None
+        if c is None:
+            continue
+        speed = np.sqrt(p.vx**2 + p.vy**2) * c.sf
+        wave = np.sqrt(np.maximum(c.g_n * c.h, 0.0))
+        dt_sph = cfl * c.ell / (wave + c.umax + 1e-12)
+        dt_bed = cfl * dx / (speed + 1e-12)
+        dt_i = np.minimum(dt_sph, dt_bed)
+        i = int(np.argmin(dt_i))
+        if dt_i[i] < best["dt"]:
+            best = dict(
+                dt=float(dt_i[i]),
+                phase="solid" if key == "s" else "water",
+                index=i,
+                id=int(ids[i]),
+                term="sph" if dt_sph[i] <= dt_bed[i] else "terrain",
+                smoothing_length=float(c.ell[i]),
+                wave_speed=float(wave[i]),
+                compression_speed=float(c.umax[i]),
+                speed=float(speed[i]),
+            )
+    return best
