@@ -1,4 +1,4 @@
-"""Basal resistance (model-spec §4.3, §8.2): Coulomb friction with pore pressure,
+"""Basal resistance (docs/flow.md, Basal resistance): Coulomb friction with pore pressure,
 Voellmy turbulence and Manning's law, per unit mass of the phase.
 
 ``slope_factor`` is ``sqrt(1 + |grad b|^2)`` (bed area per horizontal area) in
@@ -25,7 +25,8 @@ def coulomb_deceleration(tan_phi, rho_prime, g_n, h, dp_b, slope_factor, rho_s, 
 
     ``f = tan(phi) max(0, rho' g_n h - dp_b) * slope_factor / (rho_s h_s)``:
     the basal effective normal stress carried by the solid skeleton, with the
-    excess basal pore pressure ``dp_b`` (paper eq 33 as corrected in the spec).
+    excess basal pore pressure ``dp_b`` (paper eq 33 with g_n; docs/flow.md, Corrections
+    to the paper).
     """
     m = hs.shape[0]
     out = np.zeros(m)
@@ -59,7 +60,7 @@ def voellmy_acceleration(vx, vy, speed3, rho_bar, xi, g, slope_factor, rho_s, hs
 def manning_implicit(vx, vy, vbx, vby, speed3, h_n, n_m, g, dt):
     """Semi-implicit Manning update of the water, in place, with its mean velocity.
 
-    ``v <- v / (1 + dt g n_m^2 |V| / h_n^(4/3))`` (spec §4.3): per unit water
+    ``v <- v / (1 + dt g n_m^2 |V| / h_n^(4/3))`` (docs/flow.md, Basal resistance): per unit water
     mass, the deceleration ``g n_m^2 |V| V / h_n^(4/3)``. The step's mean
     velocity (vbx, vby) is lowered by half the velocity change.
     """

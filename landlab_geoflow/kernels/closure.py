@@ -1,4 +1,4 @@
-"""Two-layer closure (model-spec §3; paper eqs 6-12, 26-30), per particle or node.
+"""Two-layer closure (docs/flow.md, Closure; paper eqs 6-12, 26-30), per particle or node.
 
 Given the partial heights h_s and h_w at a point, return porosity n, the
 relative height alpha of the saturated layer, the total height h and the air

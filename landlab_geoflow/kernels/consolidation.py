@@ -1,4 +1,4 @@
-"""Consolidation column kernels (model-spec §5; paper eqs 5, 32, 38).
+"""Consolidation column kernels (docs/pore_consolidation.md; paper eqs 5, 32, 38).
 
 One finite-difference column per solid particle on the normalised coordinate
 ``zeta = x3 / (alpha h)`` in [0, 1], ``N`` equally spaced nodes, node 0 at the
@@ -245,7 +245,8 @@ def ftcs_step(p, r, src_const, src_slope, drained, base_value, r_max):
 def source_increments(h_old, h_new, n_old, n_new, alpha, rho_2, rho_1p, g_n, modulus, n_floor):
     """Source increments over one step, ``S dt = a + b (1 - zeta)`` (Pa), per column.
 
-    Loading (spec §5.1, paper eq 38): ``g_n (h_new - h_old) [(1 - alpha) rho_2 +
+    Loading (paper eq 38; docs/pore_consolidation.md, Equation):
+    ``g_n (h_new - h_old) [(1 - alpha) rho_2 +
     alpha rho'_1 (1 - zeta)]``, with the closure values at the end of the step.
     Porosity: the exact integral of ``-E_m / (1 - n) dn/dt``,
     ``E_m ln[(1 - n_new') / (1 - n_old')]`` with ``n' = max(n, n_floor)``: the
@@ -279,7 +280,8 @@ def initial_profile(scale, slope_weight, const_weight, n):
     """Initial excess pressure ``scale (const_weight + slope_weight (1 - zeta))``, top = 0.
 
     With ``scale = r_u0 g_n h``, ``const_weight = (1 - alpha) rho_2`` and
-    ``slope_weight = alpha rho'_1`` this is the spec's §5.3 rule (a fraction
+    ``slope_weight = alpha rho'_1`` this is the initial condition of
+    docs/pore_consolidation.md, Initial condition (a fraction
     ``r_u0`` of the effective overburden); the top node is the drained water
     table and is set to 0. Returns shape ``(m, n)``.
     """

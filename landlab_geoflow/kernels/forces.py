@@ -1,4 +1,4 @@
-"""Momentum terms of the two phases (model-spec §4.2, §7.3, §8.2).
+"""Momentum terms of the two phases (docs/flow.md, Momentum and Terrain).
 
 Per unit base area, with compressive-positive magnitudes::
 
@@ -144,7 +144,7 @@ def momentum_sum(start, index, x, y, vx, vy, m, hp, ell, om, p, f, n, sign_n, c,
 
 @njit(cache=True, parallel=True, fastmath=True)
 def terrain_acceleration(fx, fy, bx, by, bxx, bxy, byy, vx, vy, g):
-    """Add gravity with the bed constraint in DEM mode (model-spec §8.2).
+    """Add gravity with the bed constraint in DEM mode (docs/flow.md, Terrain).
 
     For a particle moving on ``z = b(x, y)`` with horizontal in-plane force
     ``f`` (per unit mass), the horizontal acceleration is

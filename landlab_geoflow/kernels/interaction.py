@@ -1,7 +1,7 @@
 """Solid-water interaction (drag, paper eq 35) integrated exactly, with Coulomb stopping.
 
 Drag per unit base area ``F = C (v_w - v_s)`` with
-``C = (h_w / n) D``, ``D = n (1 - n) (rho_s - rho_w) g / (V_T n^m)`` (model-spec §6).
+``C = (h_w / n) D``, ``D = n (1 - n) (rho_s - rho_w) g / (V_T n^m)`` (docs/flow.md, Drag).
 
 The local two-body problem of a solid and a water column (masses per area
 ``m_s = rho_s h_s``, ``m_w = rho_w h_w``) with the other forces frozen at their
@@ -17,7 +17,7 @@ and the relative velocity ``u = v_w - v_s`` relaxes exponentially at rate
 for any ``lambda dt`` (no stiffness limit) and reproduces Darcy seepage through
 a held skeleton. A solid at rest stays exactly at rest while friction can hold
 the net force on it (drag included); a moving solid that friction would reverse
-within the step stops (Coulomb projection, spec §4.3).
+within the step stops (Coulomb projection; docs/flow.md, Drag).
 
 Examples
 --------

@@ -2,7 +2,8 @@
 
 ``W(r, l) = sigma [1 - 1.5 q^2 + 0.75 q^3]`` for ``0 <= q < 1``,
 ``sigma 0.25 (2 - q)^3`` for ``1 <= q < 2`` and 0 beyond, with ``q = r / l``,
-``sigma_1 = 2 / (3 l)`` and ``sigma_2 = 10 / (7 pi l^2)`` (model-spec §7.1).
+``sigma_1 = 2 / (3 l)`` and ``sigma_2 = 10 / (7 pi l^2)`` (docs/flow.md, Heights and
+smoothing length).
 
 Examples
 --------

@@ -1,5 +1,6 @@
 """SPH summations over pair lists: heights with variable smoothing length, cross-phase
-interpolation and Shepard-normalised interpolation (model-spec §7.1-7.2).
+interpolation and Shepard-normalised interpolation (docs/flow.md, Heights and smoothing
+length).
 
 All loops gather over a compressed-row pair list (``start``, ``index``) from
 :func:`~landlab_geoflow.kernels.neighbours.build_pairs`, in a fixed order, so the
@@ -99,9 +100,10 @@ def height_newton(
 def cross_height(start, index, xt, yt, ellt, xs, ys, ms, ells, px, py, dim):
     """Height of the source phase at target points: sum_k m_k W(r_ik, l_i).
 
-    Gather form with the *target's* smoothing length (the spec suggests the mean
+    Gather form with the *target's* smoothing length (not the pair mean
     (l_i + l_k)/2): phases that occupy the same positions then see identical
-    kernels, so a uniform porosity stays uniform (model-spec §4.2 check 1).
+    kernels, so a uniform porosity stays uniform (docs/flow.md, Heights and
+    smoothing length).
     ``ells`` is accepted for symmetry of the signature and not used.
     """
     n = xt.shape[0]

@@ -19,7 +19,7 @@ difference, along y, of the nodal x-derivative (not limited).
 Points are sampled with a bicubic Hermite patch per cell built on the nodal
 values z, z_x, z_y and z_xy: elevation and gradient are one C¹ function and its
 exact gradient, so the bed force is the gradient of a potential (the lake at rest
-stays at rest, model-spec V11; a bilinear interpolation of nodal gradients is not
+stays at rest, V11 in docs/flow.md; a bilinear interpolation of nodal gradients is not
 a gradient and is not well balanced). The Hessian (used only in the curvature
 term of g_eff) is the bilinear interpolation of the nodal second differences.
 In a cell with a closed corner every quantity falls back to the bilinear
@@ -535,7 +535,7 @@ def sample_bed(
 
 @njit(cache=True, parallel=True)
 def bed_normal_and_gravity(bx, by, bxx, bxy, byy, u, v, g):
-    """Unit upward bed normal and the bed-normal gravity g_eff (model-spec §8.2).
+    """Unit upward bed normal and the bed-normal gravity g_eff (docs/flow.md, Terrain).
 
     ``g_eff = (g + w·K·w) / (1 + |∇b|²)``, clamped at zero, where ``w = (u, v)``
     is the horizontal velocity and ``K`` the Hessian. With ``u = v = 0`` this is
