@@ -140,17 +140,17 @@ def _cmd_cases(args) -> int:
 
 
 def _cmd_validate(args) -> int:
-    from .model_setup import check_components, prepare_inputs
+    from .model_setup import check_run
 
     cfg = _load(args)
-    inputs = prepare_inputs(cfg)
-    names = check_components(cfg)
+    inputs, components = check_run(cfg)
+    names = [type(c).__name__ for k, c in components.items() if k != "flow"]
     print(_describe(cfg, inputs, names))
     return EXIT_OK
 
 
 def _cmd_run(args, argv) -> int:
-    from .model_setup import check_components, prepare_inputs, run_config
+    from .model_setup import prepare_inputs, run_config
     from .run_folder import check_out_dir, summary_text, write_run_folder
     from .threads import check_threads
 
@@ -165,7 +165,6 @@ def _cmd_run(args, argv) -> int:
     except FileExistsError as e:
         raise InputError(f"--out: {e}") from None
     inputs = prepare_inputs(cfg)
-    check_components(cfg)
     progress = {"auto": None, "on": True, "off": False}[args.progress]
     result = run_config(cfg, inputs, progress=progress, threads=threads)
     try:

@@ -1,4 +1,4 @@
-"""TOML run configurations: schema, units, validation and the resolved form.
+"""TOML run configurations: loading, validation and the resolved form.
 
 A run configuration is a TOML file with the sections ``[dem]``, ``[release]``,
 ``[material]``, ``[numerics]``, ``[model]``, ``[screen]``, ``[run]``,
@@ -11,7 +11,9 @@ ranges and resolves paths (relative to the config file's folder), and returns a
 Values with units are either a bare number in the key's canonical unit or a
 string ``"VALUE UNIT"`` (``"15 mm/s"``, ``"11 deg"``, ``"1e7 Pa"``,
 ``"10 min"``), converted by the explicit table :data:`UNITS`. A unit of the
-wrong dimension is an error.
+wrong dimension is an error. The keys, units, ranges and defaults are
+:data:`~landlab_geoflow.parameters.SCHEMA` (module :mod:`~landlab_geoflow.parameters`);
+:func:`validate` adds the checks across keys.
 
 Every problem raises :class:`ConfigError`, a one-line message that starts with
 the file and the dotted key.
@@ -47,10 +49,18 @@ from __future__ import annotations
 import copy
 import difflib
 import math
-import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
+
+from .parameters import (
+    KIND_DIMENSION,
+    QUANTITY,
+    SCHEMA,
+    UNITS,
+    Key,
+    parse_quantity,
+)
 
 __all__ = [
     "ConfigError",
@@ -58,6 +68,7 @@ __all__ = [
     "SCHEMA",
     "UNITS",
     "load_config",
+    "one_line",
     "parse_quantity",
     "validate",
     "repository_root",
@@ -68,175 +79,15 @@ class ConfigError(ValueError):
     """A bad run configuration or input file: one line, ``FILE: KEY: why``."""
 
 
-#: Allowed units per dimension: unit string -> factor to the canonical unit
-#: (the first entry of each table is canonical).
-UNITS: dict[str, dict[str, float]] = {
-    "length": {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "km": 1e3},
-    "velocity": {"m/s": 1.0, "cm/s": 1e-2, "mm/s": 1e-3, "km/h": 1.0 / 3.6},
-    "hydraulic_conductivity": {"m/s": 1.0, "cm/s": 1e-2, "mm/s": 1e-3},
-    "acceleration": {"m/s2": 1.0, "m/s^2": 1.0, "m s-2": 1.0},
-    "diffusivity": {"m2/s": 1.0, "m^2/s": 1.0, "cm2/s": 1e-4, "cm^2/s": 1e-4},
-    "angle": {"deg": 1.0, "degree": 1.0, "degrees": 1.0, "°": 1.0, "rad": 180.0 / math.pi},
-    "pressure": {"Pa": 1.0, "kPa": 1e3, "MPa": 1e6, "GPa": 1e9},
-    "time": {"s": 1.0, "ms": 1e-3, "min": 60.0, "h": 3600.0},
-    "density": {"kg/m3": 1.0, "kg/m^3": 1.0, "g/cm3": 1e3, "g/cm^3": 1e3, "t/m3": 1e3},
-    "volume": {"m3": 1.0, "m^3": 1.0, "L": 1e-3, "km3": 1e9},
-    "manning": {"s/m^(1/3)": 1.0, "s/m^1/3": 1.0, "s m^-1/3": 1.0, "s/m(1/3)": 1.0},
-    "fraction": {"1": 1.0, "-": 1.0, "%": 1e-2},
-    "number": {"1": 1.0, "-": 1.0},
-}
+def one_line(error) -> str:
+    """The message of ``error`` on one line (whitespace runs collapsed to one space).
 
-_ARTICLE = {"angle": "an angle", "acceleration": "an acceleration"}
-_QUANTITY = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(\S.*?)?\s*$")
-
-
-def parse_quantity(value, dimension: str) -> float:
-    """Convert a bare number or a ``"VALUE UNIT"`` string to the canonical unit.
-
-    Parameters
-    ----------
-    value : int, float or str
-    dimension : str
-        A key of :data:`UNITS`.
-
-    Raises
-    ------
-    ValueError
-        For a non-number, an unknown unit or a unit of another dimension.
+    Examples
+    --------
+    >>> one_line(ValueError("cannot read\\n   dem.tif"))
+    'cannot read dem.tif'
     """
-    table = UNITS[dimension]
-    if isinstance(value, bool):
-        raise ValueError(f"expected a number, got {value!r}")
-    if isinstance(value, int | float):
-        return float(value)
-    if not isinstance(value, str):
-        raise ValueError(f"expected a number or a 'VALUE UNIT' string, got {value!r}")
-    m = _QUANTITY.match(value)
-    if not m:
-        raise ValueError(f"cannot read {value!r} as 'VALUE UNIT' (e.g. '{_example(dimension)}')")
-    number, unit = float(m.group(1)), m.group(2)
-    if unit is None:
-        return number
-    if unit in table:
-        return number * table[unit]
-    article = _ARTICLE.get(dimension, f"a {dimension.replace('_', ' ')}")
-    others = [d for d, t in UNITS.items() if unit in t and d not in ("number",)]
-    why = f"unit {unit!r} is not {article}" if others else f"unknown unit {unit!r} for {article}"
-    raise ValueError(f"{why} (allowed: {', '.join(table)})")
-
-
-def _example(dimension):
-    return f"1 {next(iter(UNITS[dimension]))}"
-
-
-# --------------------------------------------------------------------- schema
-@dataclass(frozen=True)
-class Key:
-    """One configuration key: kind, default, range and documentation."""
-
-    kind: str  # a UNITS dimension, or path, str, bool, int, times, strings
-    default: object = None
-    lo: float | None = None
-    hi: float | None = None
-    lo_open: bool = False
-    hi_open: bool = False
-    choices: tuple = ()
-    required: bool = False
-    doc: str = ""
-
-
-_REQ = dict(required=True)
-
-#: section -> key -> :class:`Key` (the reference table of ``docs/cli.md``).
-SCHEMA: dict[str, dict[str, Key]] = {
-    "": {
-        "name": Key("str", None, doc="run name (default: the config file's stem)"),
-        "description": Key("str", "", doc="free text, copied to run.json"),
-    },
-    "dem": {
-        "path": Key("path", **_REQ, doc="DEM: GeoTIFF or ESRI ASCII (.asc, optional .prj)"),
-        "crs": Key("str", None, doc="CRS to assign to the DEM (overrides the file's)"),
-        "bounds": Key("bounds", None, doc="[xmin, ymin, xmax, ymax] window of the DEM (m)"),
-    },
-    "release": {
-        "solid_thickness": Key("path", doc="raster of vertical solid partial thickness (m)"),
-        "water_thickness": Key("path", doc="raster of vertical water partial thickness (m)"),
-        "thickness": Key(
-            "thickness", lo=0.0, doc="total thickness: raster path, or a length with mask/polygon"
-        ),
-        "solid_volume_fraction": Key("fraction", lo=0.0, hi=1.0, doc="C_s = 1 - n0"),
-        "mask": Key("path", doc="raster, release where > 0 (on the DEM's grid)"),
-        "polygon": Key("path", doc="GeoJSON Polygon/MultiPolygon in the DEM's CRS"),
-        "solid_volume": Key("volume", lo=0.0, doc="solid volume spread uniformly over the area"),
-        "water_volume": Key("volume", lo=0.0, doc="water volume spread uniformly over the area"),
-    },
-    "material": {
-        "solid_density": Key("density", 2400.0, lo=0.0, lo_open=True, doc="rho_s"),
-        "water_density": Key("density", 1000.0, lo=0.0, lo_open=True, doc="rho_w"),
-        "basal_friction_angle": Key("angle", 20.0, lo=0.0, hi=90.0, hi_open=True, doc="phi_B"),
-        "turbulence_coefficient": Key(
-            "acceleration", None, lo=0.0, lo_open=True, doc="Voellmy xi; omit for none"
-        ),
-        "manning_n": Key("manning", 0.0, lo=0.0, doc="Manning n of the water phase"),
-        "terminal_velocity": Key("velocity", 5.0, lo=0.0, lo_open=True, doc="V_T of the drag"),
-        "drag_exponent": Key("number", 1.0, lo=0.0, doc="m of the drag law"),
-        "min_porosity": Key("fraction", 0.0, lo=0.0, hi=1.0, hi_open=True, doc="n_min"),
-        "upper_layer_saturation": Key("fraction", 0.0, lo=0.0, hi=1.0, hi_open=True, doc="S_r"),
-        "oedometric_modulus": Key("pressure", 1e7, lo=0.0, lo_open=True, doc="E_m"),
-        "consolidation_coefficient": Key(
-            "diffusivity", None, lo=0.0, lo_open=True, doc="c_v; default from V_T"
-        ),
-        "permeability": Key(
-            "hydraulic_conductivity", None, lo=0.0, lo_open=True, doc="k; default from V_T"
-        ),
-        "initial_pore_pressure_ratio": Key("fraction", 0.0, lo=0.0, hi=1.0, doc="r_u0"),
-    },
-    "numerics": {
-        "particle_spacing": Key("length", None, lo=0.0, lo_open=True, doc="default: DEM spacing"),
-        "smoothing_ratio": Key("number", 1.2, lo=0.0, lo_open=True, doc="kappa"),
-        "cfl": Key("number", 0.3, lo=0.0, hi=1.0, lo_open=True, doc="Courant number"),
-        "artificial_viscosity": Key("number", 1.0, lo=0.0, doc="Lax-Friedrichs coefficient"),
-        "max_time_step": Key("time", 1.0, lo=0.0, lo_open=True, doc="upper bound of dt"),
-        "time_scheme": Key("str", "verlet", choices=("verlet", "rk4", "rk2")),
-        "pressure_gravity": Key("str", "bed_normal", choices=("bed_normal", "vertical")),
-        "wall_correction": Key("bool", True),
-        "gravity": Key("acceleration", 9.81, lo=0.0, lo_open=True),
-        "arrival_depth": Key("length", 0.01, lo=0.0, lo_open=True, doc="arrival-time threshold"),
-        "consolidation_levels": Key("int", 21, lo=3, doc="FD levels of PoreConsolidation"),
-        "consolidation_scheme": Key("str", "implicit", choices=("implicit", "explicit")),
-    },
-    "model": {
-        "dewatering": Key("bool", True, doc="run Dewatering (needs closure = two_layer)"),
-        "consolidation": Key("bool", True, doc="run PoreConsolidation"),
-        "closure": Key("str", "two_layer", choices=("two_layer", "previous")),
-    },
-    "screen": {
-        "mask": Key("path", doc="drainage_screen__mask raster (uint8, on the DEM's grid)"),
-        "permeability": Key("hydraulic_conductivity", 1e-2, lo=0.0, lo_open=True),
-    },
-    "run": {
-        "end_time": Key("time", **_REQ, lo=0.0, lo_open=True, doc="last simulated time"),
-        "output_times": Key("times", None, doc="snapshot times; default 0, end_time"),
-        "output_interval": Key("time", None, lo=0.0, lo_open=True, doc="snapshot every ..."),
-        "stop": Key("str", "end_time", choices=("end_time", "deposition")),
-        "kinetic_energy_fraction": Key(
-            "fraction", 0.01, lo=0.0, hi=1.0, lo_open=True, hi_open=True, doc="stop: E_k < f E_peak"
-        ),
-        "quiet_duration": Key("time", 10.0, lo=0.0, lo_open=True),
-    },
-    "runout": {
-        "thalweg": Key("path", doc="CSV with columns x_m, y_m (and s_m) along the thalweg"),
-        "depth_threshold": Key("length", 0.1, lo=0.0, lo_open=True),
-    },
-    "output": {
-        "geotiffs": Key("bool", True),
-        "netcdf": Key("bool", True),
-        "map": Key("bool", True),
-        "snapshot_fields": Key("strings", None, doc="node fields in snapshots.nc"),
-    },
-}
-
-_KIND_DIMENSION = {"thickness": "length"}
+    return " ".join(str(error).split())
 
 
 def repository_root() -> Path:
@@ -331,7 +182,7 @@ def _convert(cfg_path, sec, key, spec: Key, value, base: Path, check_files: bool
             where = " (bundled data: needs a source checkout)" if base == repository_root() else ""
             raise err(f"file not found: {p}{where}")
         return p
-    if kind == "thickness" and isinstance(value, str) and not _QUANTITY.match(value):
+    if kind == "thickness" and isinstance(value, str) and not QUANTITY.match(value):
         return _convert(cfg_path, sec, key, Key("path"), value, base, check_files)
     if kind == "bounds":
         try:
@@ -360,7 +211,7 @@ def _convert(cfg_path, sec, key, spec: Key, value, base: Path, check_files: bool
         return sorted(set(out))
     else:
         try:
-            x = parse_quantity(value, _KIND_DIMENSION.get(kind, kind))
+            x = parse_quantity(value, KIND_DIMENSION.get(kind, kind))
         except ValueError as e:
             raise err(str(e)) from None
     if not math.isfinite(x):
@@ -542,6 +393,12 @@ def validate(cfg: RunConfig) -> RunConfig:
         )
     if mo["dewatering"] and mo["closure"] != "two_layer":
         raise cfg.error("model.closure", "dewatering = true needs closure = 'two_layer'")
+    if mo["dewatering"] and not m["min_porosity"] > 0.0:
+        raise cfg.error(
+            "material.min_porosity",
+            f"must be > 0 with model.dewatering = true (Dewatering needs 0 < n_min < 1), "
+            f"got {m['min_porosity']:g}",
+        )
     n0 = None
     f = cfg["release"]["solid_volume_fraction"]
     if f is not None:

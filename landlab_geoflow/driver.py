@@ -26,12 +26,20 @@ from __future__ import annotations
 import math
 import sys
 import time as _time
-from dataclasses import dataclass, field
 
 import numpy as np
 import xarray as xr
 
+from .results import RunRecord
 from .terrain_io import node_fields_to_dataset
+
+__all__ = [
+    "DEFAULT_SNAPSHOT_FIELDS",
+    "RunRecord",
+    "kinetic_energy",
+    "moving_particles",
+    "run_coupled",
+]
 
 DEFAULT_SNAPSHOT_FIELDS = (
     "debris_flow__depth",
@@ -41,42 +49,6 @@ DEFAULT_SNAPSHOT_FIELDS = (
     "debris_flow__porosity",
     "debris_flow__basal_pore_pressure",
 )
-
-
-@dataclass
-class RunRecord:
-    """What :func:`run_coupled` returns.
-
-    Attributes
-    ----------
-    snapshots : xarray.Dataset
-        Node fields at the output times reached (``time``, ``y``, ``x``).
-    end_time : float
-        Simulated time reached (s).
-    stop_reason : str
-        ``"end_time"`` or ``"deposition"`` (kinetic-energy criterion).
-    steps : int
-        Time steps taken.
-    wall_time : float
-        Wall-clock seconds of the loop.
-    particle_steps : int
-        Particles advanced one time step, summed (both phases).
-    history : dict
-        Time series per step: ``time``, ``kinetic_energy`` (J), ``moving_particles``.
-    """
-
-    snapshots: xr.Dataset
-    end_time: float
-    stop_reason: str
-    steps: int
-    wall_time: float
-    particle_steps: int
-    history: dict = field(default_factory=dict)
-
-    @property
-    def particle_steps_per_second(self) -> float:
-        """Particle-steps per wall-clock second of the loop."""
-        return self.particle_steps / self.wall_time if self.wall_time > 0 else 0.0
 
 
 def kinetic_energy(flow) -> float:

@@ -108,7 +108,7 @@ class SPHTwoPhaseFlow(Component):
         Gravity in the pressures and basal stresses in DEM mode: the bed-normal
         ``g_eff = (g + w.K.w) / (1 + |grad b|^2)`` (default; consistent with
         bed-normal thin-layer theory on slopes, docs/flow.md, Terrain) or plain ``g`` (the
-        shallow-water form, exactly well balanced for a lake at rest, case V12).
+        shallow-water form, exactly well balanced for a lake at rest; V11, docs/index.md).
     wall_correction : bool
         Divide the SPH heights of particles next to CLOSED nodes by the fraction of
         their kernel over open cells (default True), so that walls do not lower the

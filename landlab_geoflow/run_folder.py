@@ -40,7 +40,8 @@ import time
 from pathlib import Path
 
 import numpy as np
-from landlab import NodeStatus
+
+from .plotting import write_map
 
 __all__ = ["GEOTIFFS", "RUN_JSON_FORMAT", "write_run_folder", "summary_text"]
 
@@ -85,57 +86,6 @@ def _versions():
         "numba": numba.__version__,
         "landlab": landlab.__version__,
     }
-
-
-def write_map(grid, georef, path, threshold=0.1, title=""):
-    """PNG map: hillshade, maximum depth above ``threshold``, final deposit outline."""
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    from .synthetic_dem import hillshade
-    from .terrain_io import atomic_path
-
-    nrows, ncols = grid.shape
-    z = np.array(grid.at_node["topographic__elevation"], dtype=float)
-    closed = grid.status_at_node == NodeStatus.CLOSED
-    if georef is not None and georef.nodata_mask is not None:
-        closed = closed | georef.nodata_mask
-    z[closed] = np.nan
-    z2 = z.reshape(nrows, ncols)
-    dx = grid.dx
-    x0, y0 = grid.x_of_node[0] - dx / 2, grid.y_of_node[0] - dx / 2
-    ext = (x0, x0 + ncols * dx, y0, y0 + nrows * dx)
-    hmax = np.array(grid.at_node["debris_flow__maximum_depth"], float).reshape(nrows, ncols)
-    dep = np.array(grid.at_node["debris_flow__depth"], float).reshape(nrows, ncols)
-    aspect = nrows / ncols
-    fig, ax = plt.subplots(figsize=(8, max(3.0, min(10.0, 8 * aspect + 1))), dpi=110)
-    shade = np.ma.masked_invalid(np.where(np.isfinite(z2), hillshade(z2, dx), np.nan))
-    ax.imshow(shade, origin="lower", extent=ext, cmap="gray", vmin=0, vmax=1)
-    m = np.ma.masked_less_equal(hmax, threshold)
-    if m.count():
-        im = ax.imshow(m, origin="lower", extent=ext, cmap="YlOrRd", alpha=0.8)
-        fig.colorbar(im, ax=ax, shrink=0.8, label="maximum depth (m)")
-        xs = grid.x_of_node[:ncols]
-        ys = grid.y_of_node[::ncols]
-        if (dep > threshold).any() and (dep <= threshold).any():
-            ax.contour(xs, ys, (dep > threshold).astype(float), levels=[0.5], colors="blue",
-                       linewidths=1.0)  # fmt: skip
-        for name, colour in (("debris_flow__release_solid_thickness", "black"),):
-            if name in grid.at_node:
-                rel = (np.asarray(grid.at_node[name]) > 0).reshape(nrows, ncols)
-                if rel.any() and not rel.all():
-                    ax.contour(xs, ys, rel.astype(float), levels=[0.5], colors=colour,
-                               linewidths=0.8, linestyles="dashed")  # fmt: skip
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.set_title(title + "\nmaximum depth; blue: final deposit; dashed: release", fontsize=9)
-    ax.ticklabel_format(useOffset=False, style="plain")
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png")
-    plt.close(fig)
 
 
 def write_run_folder(out_dir, result, cfg, georef, *, command=None, overwrite=False):

@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 from landlab import NodeStatus, RasterModelGrid
 
+from .plotting import hillshade
 from .terrain_io import GeoReference, atomic_path, write_geotiff
 
 __all__ = [
@@ -357,18 +358,6 @@ def huiloac_gorge(
         meta,
         {"thalweg": ("x_m,y_m,s_m,z_m", thalweg)},
     )
-
-
-def hillshade(z2d, dx, azimuth=315.0, altitude=45.0):
-    """Hillshade (0-1) of a (nrows, ncols) south-first elevation array."""
-    zf = np.where(np.isfinite(z2d), z2d, np.nanmin(z2d))
-    gy, gx = np.gradient(zf, dx)
-    slope = np.arctan(np.hypot(gx, gy))
-    aspect = np.arctan2(-gx, gy)
-    az = math.radians(360.0 - azimuth + 90.0)
-    alt = math.radians(altitude)
-    shade = np.sin(alt) * np.cos(slope) + np.cos(alt) * np.sin(slope) * np.cos(az - aspect)
-    return np.clip(shade, 0.0, 1.0)
 
 
 def write_preview_png(dem: SyntheticDEM, path) -> None:

@@ -19,9 +19,6 @@ from landlab_geoflow.cases.registry import builtin_cases
 from landlab_geoflow.run_folder import GEOTIFFS
 from landlab_geoflow.terrain_io import GeoReference, write_geotiff
 
-HAVE_PORE = Path(cli.__file__).with_name("pore_consolidation.py").exists()
-HAVE_DEWATERING = Path(cli.__file__).with_name("dewatering.py").exists()
-HAVE_SCREEN = Path(cli.__file__).with_name("drainage_screen.py").exists()
 EXPECTED_TIFS = sorted(set(GEOTIFFS) - {"maximum_pore_pressure_ratio.tif"})
 
 
@@ -106,7 +103,6 @@ def test_run_default_out_and_set(tmp_path, capsys, monkeypatch):
     assert doc["results"]["end_time_s"] == 1.0
 
 
-@pytest.mark.skipif(not HAVE_DEWATERING, reason="landlab_geoflow.dewatering not yet written")
 def test_run_with_dewatering(tmp_path, capsys):
     text = CONFIG.replace("dewatering = false", "dewatering = true").replace(
         'closure = "previous"', 'closure = "two_layer"'
@@ -118,7 +114,6 @@ def test_run_with_dewatering(tmp_path, capsys):
     assert doc["config"]["model"]["dewatering"] is True
 
 
-@pytest.mark.skipif(not HAVE_PORE, reason="landlab_geoflow.pore_consolidation not yet written")
 def test_run_with_consolidation(tmp_path, capsys):
     text = CONFIG.replace("consolidation = false", "consolidation = true").replace(
         "[material]\n", "[material]\ninitial_pore_pressure_ratio = 0.5\n"
@@ -134,13 +129,6 @@ def test_run_with_consolidation(tmp_path, capsys):
         assert "debris_flow__pore_pressure_ratio" in ds
 
 
-@pytest.mark.skipif(HAVE_PORE, reason="only while landlab_geoflow.pore_consolidation is missing")
-def test_missing_component_is_an_input_error(tmp_path, capsys):
-    cfg = write_config(tmp_path, CONFIG.replace("consolidation = false", "consolidation = true"))
-    rc, _, err = _main(capsys, "validate", cfg)
-    _assert_input_error(rc, err, "model.consolidation", "not available", "= false")
-
-
 # ------------------------------------------------------------------- validate, cases
 def test_cases_lists_builtins(capsys):
     rc, out, _ = _main(capsys, "cases")
@@ -152,12 +140,7 @@ def test_cases_lists_builtins(capsys):
 
 @pytest.mark.parametrize("case", sorted(builtin_cases()))
 def test_validate_builtin_cases(capsys, case):
-    extra = []
-    if not HAVE_PORE:
-        extra += ["--set", "model.consolidation=false"]
-    if not HAVE_DEWATERING:
-        extra += ["--set", "model.dewatering=false"]
-    rc, out, err = _main(capsys, "validate", "--case", case, *extra)
+    rc, out, err = _main(capsys, "validate", "--case", case)
     assert rc == 0, err
     assert ": OK: " in out
 
@@ -252,6 +235,58 @@ def test_bad_configs(tmp_path, capsys, command, case):
     _nothing_written(tmp_path, out)
 
 
+_TWO_LAYER = CONFIG.replace("dewatering = false", "dewatering = true").replace(
+    'closure = "previous"', 'closure = "two_layer"'
+)
+#: configs the schema alone once let through but ``geoflow run`` refused (issue 16)
+REFUSED_BY_RUN = {
+    "explicit_scheme": (
+        CONFIG.replace("[numerics]\n", '[numerics]\nconsolidation_scheme = "explicit"\n'),
+        ["numerics.consolidation_scheme", "'implicit', 'trbdf2', 'backward_euler', 'ftcs'"],
+    ),
+    "zero_min_porosity": (
+        _TWO_LAYER.replace("min_porosity = 0.2", "min_porosity = 0"),
+        ["material.min_porosity", "must be > 0 with model.dewatering = true"],
+    ),
+    "cv_and_k": (
+        CONFIG.replace("consolidation = false", "consolidation = true").replace(
+            "[material]\n", '[material]\npermeability = "1 mm/s"\nconsolidation_coefficient = 1\n'
+        ),
+        ["material.consolidation_coefficient", "PoreConsolidation rejected the parameters",
+         "give one of them, not both"],
+    ),
+    "snapshot_field": (
+        CONFIG + '\n[output]\nsnapshot_fields = ["debris_flow__depth", "no_such_field"]\n',
+        ["output.snapshot_fields", "no node field 'no_such_field'"],
+    ),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("case", sorted(REFUSED_BY_RUN))
+def test_validate_refuses_what_run_refuses(tmp_path, capsys, case):
+    """validate builds the components: the same one-line error as run, nothing written."""
+    text, fragments = REFUSED_BY_RUN[case]
+    cfg = write_config(tmp_path, text, name=f"{case}.toml")
+    errors = []
+    for argv in (["validate", cfg], ["run", cfg, "--out", tmp_path / "out"]):
+        rc, stdout, err = _main(capsys, *argv)
+        _assert_input_error(rc, err, f"{case}.toml", *fragments)
+        assert stdout == ""
+        errors.append(err)
+    assert errors[0] == errors[1]
+    _nothing_written(tmp_path, tmp_path / "out")
+
+
+def test_validate_default_min_porosity_builds_dewatering(tmp_path, capsys):
+    """With dewatering on and no min_porosity the default builds (it was 0, which cannot)."""
+    text = _TWO_LAYER.replace("min_porosity = 0.2\n", "").replace(
+        "solid_volume_fraction = 0.6", "solid_volume_fraction = 0.5"
+    )
+    rc, out, err = _main(capsys, "validate", write_config(tmp_path, text))
+    assert rc == 0, err
+    assert "components: SPHTwoPhaseFlow, Dewatering" in out
+
+
 def test_console_script_one_line_no_traceback(tmp_path):
     """The installed entry point: exit 2, one line; --debug shows the traceback."""
     cfg = write_config(tmp_path, CONFIG.replace('"15 deg"', '"15 m"'))
@@ -327,7 +362,6 @@ def test_docs_list_every_config_key(repo_root):
             assert f"| `{key}` |" in text, f"{section}.{key} missing from docs/cli.md"
 
 
-@pytest.mark.skipif(not HAVE_SCREEN, reason="landlab_geoflow.drainage_screen not yet written")
 def test_run_with_screen(tmp_path, capsys):
     write_inputs(tmp_path)
     g = tiny_grid()

@@ -141,6 +141,28 @@ def test_min_porosity_below_initial(tmp_path):
     assert "material.min_porosity: must be below the initial porosity 0.4" in msg
 
 
+def test_zero_min_porosity_refused_with_dewatering(tmp_path):
+    text = _replace("min_porosity = 0.2", "min_porosity = 0")
+    text = _replace('closure = "previous"', 'closure = "two_layer"', text)
+    assert load_config(_cfg(tmp_path, text)).get("material.min_porosity") == 0.0  # no Dewatering
+    msg = _error(tmp_path, _replace("dewatering = false", "dewatering = true", text))
+    assert "material.min_porosity: must be > 0 with model.dewatering = true" in msg
+
+
+def test_min_porosity_default_is_dewaterings(tmp_path):
+    cfg = load_config(_cfg(tmp_path, _replace("min_porosity = 0.2\n", "")))
+    assert cfg.get("material.min_porosity") == 0.4
+
+
+@pytest.mark.parametrize("scheme", ["implicit", "trbdf2", "backward_euler", "ftcs", "explicit"])
+def test_consolidation_schemes(tmp_path, scheme):
+    text = _replace("[numerics]\n", f'[numerics]\nconsolidation_scheme = "{scheme}"\n')
+    if scheme == "explicit":  # once accepted here, always refused by PoreConsolidation
+        assert "numerics.consolidation_scheme: must be one of" in _error(tmp_path, text)
+    else:
+        assert load_config(_cfg(tmp_path, text)).get("numerics.consolidation_scheme") == scheme
+
+
 def test_not_toml_and_missing(tmp_path):
     p = tmp_path / "bad.toml"
     p.write_text("[dem\npath = 1\n")

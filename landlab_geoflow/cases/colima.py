@@ -17,8 +17,9 @@ Examples
 from __future__ import annotations
 
 from ..config import load_config
+from ..model_setup import run_config
+from ..results import CaseResult
 from .registry import case_config_path
-from .result import CaseResult
 
 __all__ = ["colima", "colima_config"]
 
@@ -30,6 +31,4 @@ def colima_config(overrides: dict | None = None):
 
 def colima(overrides: dict | None = None, progress: bool | None = False) -> CaseResult:
     """Run the Colima lahar and return a :class:`CaseResult` (see :func:`colima_config`)."""
-    from ..model_setup import run_config
-
     return run_config(colima_config(overrides), progress=progress)

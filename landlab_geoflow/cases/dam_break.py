@@ -43,11 +43,10 @@ import numpy as np
 import xarray as xr
 from landlab import NodeStatus, RasterModelGrid
 
-from ..dewatering import Dewatering
 from ..driver import run_coupled
-from ..flow import SPHTwoPhaseFlow
 from ..kernels.closure import closure
-from .result import CaseResult
+from ..model_builder import ModelParameters, build_model
+from ..results import CaseResult
 
 __all__ = ["seed_dam_break", "seed_dam_break_model", "profiles", "plot_figure5", "main"]
 
@@ -119,25 +118,26 @@ def seed_dam_break_model(
     col = (grid.x_of_node > 0.0) & (grid.x_of_node < reservoir_length)
     col &= grid.status_at_node != NodeStatus.CLOSED
     hs[col], hw[col] = hs0, hw0
-    flow = SPHTwoPhaseFlow(
+    two_layer = model == "two_layer"
+    built = build_model(
         grid,
-        solid_density=solid_density,
-        water_density=water_density,
-        basal_friction_angle=basal_friction_angle,
-        manning_n=manning_n,
-        terminal_velocity=terminal_velocity,
-        drag_exponent=1,
-        particle_spacing=dx,
-        dimension=1,
+        ModelParameters(
+            flow=dict(
+                solid_density=solid_density,
+                water_density=water_density,
+                basal_friction_angle=basal_friction_angle,
+                manning_n=manning_n,
+                terminal_velocity=terminal_velocity,
+                drag_exponent=1,
+                particle_spacing=dx,
+                dimension=1,
+            ),
+            closure=dict(min_porosity=min_porosity) if two_layer else None,
+            dewatering=two_layer,
+            consolidation=dict(oedometric_modulus=oedometric_modulus) if consolidation else None,
+        ),
     )
-    processes = []
-    if model == "two_layer":
-        processes.append(Dewatering(grid, flow=flow, min_porosity=min_porosity))
-    if consolidation:
-        from ..pore_consolidation import PoreConsolidation
-
-        processes.append(PoreConsolidation(grid, flow=flow, oedometric_modulus=oedometric_modulus))
-    return grid, flow, processes
+    return grid, built.flow, built.processes
 
 
 PROFILE_VARIABLES = (
@@ -314,48 +314,15 @@ def seed_dam_break(
 
 
 def plot_figure5(results: dict, path, xlim=(-120.0, 25.0)):
-    """Profiles of h, h_s, h_w and n at the output times, one row per model (Figure 5)."""
-    import matplotlib
+    """Profiles of h, h_s, h_w and n at the output times, one row per model (Figure 5).
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    ``results``: model name -> :class:`CaseResult` of :func:`seed_dam_break`;
+    drawn by :func:`landlab_geoflow.plotting.plot_profiles`.
+    """
+    from ..plotting import plot_profiles
 
-    from ..terrain_io import atomic_path
-
-    models = list(results)
-    times = results[models[0]].snapshots.time.values
-    fig, axes = plt.subplots(len(models), len(times), figsize=(3.6 * len(times), 3.2 * len(models)),
-                             sharex=True, sharey=True, squeeze=False)  # fmt: skip
-    for r, m in enumerate(models):
-        prof = profiles(results[m].snapshots)
-        x = prof.x.values
-        for c, t in enumerate(times):
-            ax = axes[r, c]
-            ax.plot(x, prof["height"].values[c], "k-", lw=1.4, label="h")
-            ax.plot(x, prof["solid_height"].values[c], "-", c="tab:brown", label="h_s")
-            ax.plot(x, prof["water_height"].values[c], "-", c="tab:blue", label="h_w")
-            ax.set_xlim(*xlim)
-            ax.set_ylim(0, 11)
-            ax.set_title(f"{m}: t = {t:g} s", fontsize=9)
-            ax2 = ax.twinx()
-            n = prof["porosity"].values[c]
-            wet = prof["height"].values[c] > FRONT_DEPTH
-            ax2.plot(x[wet], n[wet], ".", ms=1.5, c="tab:red", label="n")
-            ax2.set_ylim(0, 1.05)
-            if c == len(times) - 1:
-                ax2.set_ylabel("porosity n", color="tab:red")
-            else:
-                ax2.set_yticklabels([])
-            if c == 0:
-                ax.set_ylabel("height (m)")
-            if r == len(models) - 1:
-                ax.set_xlabel("x (m)")
-            if r == 0 and c == 0:
-                ax.legend(loc="upper left", fontsize=7)
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=120, format="png")
-    plt.close(fig)
+    prof = {m: profiles(r.snapshots) for m, r in results.items()}
+    return plot_profiles(prof, path, xlim=xlim, wet_depth=FRONT_DEPTH)
 
 
 def main(argv=None) -> int:

@@ -18,8 +18,10 @@ Examples
 from __future__ import annotations
 
 from ..config import load_config
+from ..model_setup import run_config
+from ..results import CaseResult
+from ..runout import thalweg_distance_at_nodes
 from .registry import case_config_path
-from .result import CaseResult
 
 __all__ = ["fronts", "popocatepetl", "popocatepetl_config"]
 
@@ -46,8 +48,6 @@ def popocatepetl(overrides: dict | None = None, progress: bool | None = False) -
         ``summary`` holds ``runout_m`` (along the gorge thalweg from the release),
         the volumes in and out and the timings.
     """
-    from ..model_setup import run_config
-
     return run_config(popocatepetl_config(overrides), progress=progress)
 
 
@@ -60,8 +60,6 @@ def fronts(result, threshold: float = 0.05, zone: float = 300.0) -> list[dict]:
     porosity of the frontal zone: water over solid plus water, by volume, over
     the nodes within ``zone`` metres behind the water front).
     """
-    from ..model_setup import thalweg_distance_at_nodes
-
     inputs = result.components["inputs"]
     grid = result.grid
     s_nodes = thalweg_distance_at_nodes(grid, inputs.thalweg, inputs.release_mask)

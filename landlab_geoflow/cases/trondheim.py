@@ -59,16 +59,21 @@ import numpy as np
 import xarray as xr
 from landlab import NodeStatus
 
-from ..dewatering import Dewatering
-from ..drainage_screen import DrainageScreen
 from ..driver import run_coupled
-from ..flow import SPHTwoPhaseFlow
 from ..kernels.closure import closure
-from ..pore_consolidation import PoreConsolidation
+from ..model_builder import ModelParameters, build_model
+from ..results import CaseResult
 from ..synthetic_dem import trondheim_flume as flume_dem
-from .result import CaseResult
+from ..terrain_io import atomic_path
 
-__all__ = ["GAUGES", "trondheim_flume", "trondheim_flume_model", "main"]
+__all__ = [
+    "GAUGES",
+    "main",
+    "trondheim_flume",
+    "trondheim_flume_model",
+    "write_figures",
+    "write_gauges_csv",
+]
 
 #: Flow-height gauges: name -> distance along the bed from the channel top (m)
 GAUGES = {"fh-1": 2.6, "fh-2": 5.0, "fh-4": 5.6}
@@ -126,26 +131,29 @@ def trondheim_flume_model(
         raise ValueError("release_length: the release covers no open node")
     grid.add_zeros("debris_flow__release_solid_thickness", at="node")[rel] = solid_volume / area
     grid.add_zeros("debris_flow__release_water_thickness", at="node")[rel] = water_volume / area
-    flow = SPHTwoPhaseFlow(
+    model = build_model(
         grid,
-        solid_density=solid_density,
-        water_density=water_density,
-        basal_friction_angle=basal_friction_angle,
-        manning_n=manning_n,
-        terminal_velocity=vt,
-        particle_spacing=cell_size,
-        arrival_depth=ARRIVAL_HEIGHT,
-        max_time_step=0.05,
+        ModelParameters(
+            flow=dict(
+                solid_density=solid_density,
+                water_density=water_density,
+                basal_friction_angle=basal_friction_angle,
+                manning_n=manning_n,
+                terminal_velocity=vt,
+                particle_spacing=cell_size,
+                arrival_depth=ARRIVAL_HEIGHT,
+                max_time_step=0.05,
+            ),
+            closure=dict(min_porosity=min_porosity),
+            dewatering=True,
+            consolidation=dict(
+                oedometric_modulus=oedometric_modulus,
+                initial_pore_pressure_ratio=initial_pore_pressure_ratio,
+            ),
+            screen=dict(screen_permeability=screen_permeability) if screen else None,
+        ),
     )
-    dew = Dewatering(grid, flow=flow, min_porosity=min_porosity)
-    pore = PoreConsolidation(grid, flow=flow, oedometric_modulus=oedometric_modulus,
-                             initial_pore_pressure_ratio=initial_pore_pressure_ratio)  # fmt: skip
-    processes = [dew, pore]
-    scr = None
-    if screen:
-        scr = DrainageScreen(grid, flow=flow, pore=pore, screen_permeability=screen_permeability)
-        processes.append(scr)
-    return grid, flow, processes, scr
+    return grid, model.flow, model.processes, model.screen
 
 
 def _gauge_points(grid):
@@ -323,14 +331,38 @@ def _bed_distance_at(grid, x, y):
     return np.asarray(grid.at_node["flume__bed_distance"]).reshape(nr, nc)[r, c]
 
 
+def write_gauges_csv(result, path) -> Path:
+    """Gauge time series as CSV: time (s) and one flow-height column (m) per gauge."""
+    g = result.gauges
+    names = [str(n) for n in g.gauge.values]
+    header = "time_s," + ",".join(f"{n}_flow_height_m" for n in names)
+    data = np.column_stack((g.time.values, g.flow_height.values))
+    with atomic_path(path) as tmp:
+        np.savetxt(tmp, data, delimiter=",", header=header, comments="", fmt="%.6g")
+    return Path(path)
+
+
+def write_figures(result, out_dir, compare=None) -> list[Path]:
+    """Gauges CSV and PNG, deposit PNG into ``out_dir``; ``compare`` adds runs to the gauges."""
+    from ..plotting import plot_deposit, plot_gauges
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    runs = {"with screen" if result.summary.get("screen", True) else "no screen": result}
+    runs.update(compare or {})
+    return [
+        write_gauges_csv(result, out / "gauges.csv"),
+        plot_gauges(runs, out / "gauges.png"),
+        plot_deposit(result, out / "deposit.png"),
+    ]
+
+
 def main(argv=None) -> int:  # pragma: no cover - exercised by the tutorial and docs
     """``python -m landlab_geoflow.cases.trondheim --out DIR``: gauges CSV/PNG, deposit PNG."""
     ap = argparse.ArgumentParser(description=main.__doc__)
     ap.add_argument("--out", default="runs/trondheim_flume")
     ap.add_argument("--permeability", default="low", choices=sorted(TERMINAL_VELOCITY))
     args = ap.parse_args(argv)
-    from .trondheim_figures import write_figures
-
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     r = trondheim_flume(args.permeability, progress=None)

@@ -1,0 +1,221 @@
+"""Figures: hillshade, run maps, gauge series, deposit maps and dam-break profiles.
+
+Every plotting helper of the package: :func:`hillshade` (terrain shading, used
+by the run folder's map and the synthetic DEMs' previews), :func:`write_map`
+(``map.png`` of a run folder), :func:`plot_gauges` and :func:`plot_deposit`
+(the Trondheim flume's Figures 8 and 7) and :func:`plot_profiles` (the dam
+break's Figure 5). Matplotlib is imported on first use, with the ``Agg``
+backend; every PNG is written atomically.
+
+Examples
+--------
+>>> import numpy as np
+>>> shade = hillshade(np.outer(np.arange(3.0), np.ones(4)), 1.0)  # rising to the north
+>>> shade.shape, round(float(shade.mean()), 3)
+((3, 4), 0.146)
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+from landlab import NodeStatus
+
+from .terrain_io import atomic_path
+
+__all__ = ["hillshade", "plot_deposit", "plot_gauges", "plot_profiles", "write_map"]
+
+
+def _pyplot(force=True):
+    """matplotlib.pyplot on the Agg backend."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=force)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def hillshade(z2d, dx, azimuth=315.0, altitude=45.0):
+    """Hillshade (0-1) of a (nrows, ncols) south-first elevation array.
+
+    Parameters
+    ----------
+    z2d : (nrows, ncols) array
+        Elevation (m), row 0 the southernmost; NaN where there is no data.
+    dx : float
+        Cell size (m).
+    azimuth, altitude : float
+        Direction (degrees clockwise from north) and height (degrees) of the light.
+
+    Examples
+    --------
+    >>> z = np.tile(np.arange(4.0), (3, 1))  # a 45 degree slope rising to the east
+    >>> hillshade(z, 1.0)[1].round(3).tolist()
+    [0.146, 0.146, 0.146, 0.146]
+    >>> hillshade(np.zeros((2, 2)), 1.0).round(3).tolist()[0]
+    [0.707, 0.707]
+    """
+    zf = np.where(np.isfinite(z2d), z2d, np.nanmin(z2d))
+    gy, gx = np.gradient(zf, dx)
+    slope = np.arctan(np.hypot(gx, gy))
+    aspect = np.arctan2(-gx, gy)
+    az = math.radians(360.0 - azimuth + 90.0)
+    alt = math.radians(altitude)
+    shade = np.sin(alt) * np.cos(slope) + np.cos(alt) * np.sin(slope) * np.cos(az - aspect)
+    return np.clip(shade, 0.0, 1.0)
+
+
+def write_map(grid, georef, path, threshold=0.1, title="") -> Path:
+    """PNG map: hillshade, maximum depth above ``threshold``, final deposit outline."""
+    plt = _pyplot(force=False)
+    nrows, ncols = grid.shape
+    z = np.array(grid.at_node["topographic__elevation"], dtype=float)
+    closed = grid.status_at_node == NodeStatus.CLOSED
+    if georef is not None and georef.nodata_mask is not None:
+        closed = closed | georef.nodata_mask
+    z[closed] = np.nan
+    z2 = z.reshape(nrows, ncols)
+    dx = grid.dx
+    x0, y0 = grid.x_of_node[0] - dx / 2, grid.y_of_node[0] - dx / 2
+    ext = (x0, x0 + ncols * dx, y0, y0 + nrows * dx)
+    hmax = np.array(grid.at_node["debris_flow__maximum_depth"], float).reshape(nrows, ncols)
+    dep = np.array(grid.at_node["debris_flow__depth"], float).reshape(nrows, ncols)
+    aspect = nrows / ncols
+    fig, ax = plt.subplots(figsize=(8, max(3.0, min(10.0, 8 * aspect + 1))), dpi=110)
+    shade = np.ma.masked_invalid(np.where(np.isfinite(z2), hillshade(z2, dx), np.nan))
+    ax.imshow(shade, origin="lower", extent=ext, cmap="gray", vmin=0, vmax=1)
+    m = np.ma.masked_less_equal(hmax, threshold)
+    if m.count():
+        im = ax.imshow(m, origin="lower", extent=ext, cmap="YlOrRd", alpha=0.8)
+        fig.colorbar(im, ax=ax, shrink=0.8, label="maximum depth (m)")
+        xs = grid.x_of_node[:ncols]
+        ys = grid.y_of_node[::ncols]
+        if (dep > threshold).any() and (dep <= threshold).any():
+            ax.contour(xs, ys, (dep > threshold).astype(float), levels=[0.5], colors="blue",
+                       linewidths=1.0)  # fmt: skip
+        for name, colour in (("debris_flow__release_solid_thickness", "black"),):
+            if name in grid.at_node:
+                rel = (np.asarray(grid.at_node[name]) > 0).reshape(nrows, ncols)
+                if rel.any() and not rel.all():
+                    ax.contour(xs, ys, rel.astype(float), levels=[0.5], colors=colour,
+                               linewidths=0.8, linestyles="dashed")  # fmt: skip
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title + "\nmaximum depth; blue: final deposit; dashed: release", fontsize=9)
+    ax.ticklabel_format(useOffset=False, style="plain")
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png")
+    plt.close(fig)
+    return Path(path)
+
+
+def plot_gauges(results: dict, path) -> Path:
+    """Flow height at the gauges against time, one line per run (like the paper's Figure 8)."""
+    plt = _pyplot()
+    first = next(iter(results.values()))
+    names = [str(n) for n in first.gauges.gauge.values]
+    fig, axes = plt.subplots(len(names), 1, figsize=(7, 2.3 * len(names)), sharex=True)
+    for ax, name in zip(np.atleast_1d(axes), names, strict=True):
+        for label, r in results.items():
+            g = r.gauges.sel(gauge=name)
+            ax.plot(g.time.values, 100 * g.flow_height.values, label=label)
+        s = float(first.gauges.bed_distance.sel(gauge=name))
+        ax.set_title(f"{name} at {s:g} m along the bed", fontsize=9)
+        ax.set_ylabel("flow height (cm)")
+    np.atleast_1d(axes)[0].legend(fontsize=8)
+    np.atleast_1d(axes)[-1].set_xlabel("time (s)")
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=120, format="png")
+    plt.close(fig)
+    return Path(path)
+
+
+def plot_deposit(result, path) -> Path:
+    """Final solid, water and air thickness maps and the screen outline (like Figure 7)."""
+    plt = _pyplot()
+    grid = result.grid
+    nr, nc = grid.shape
+    x = grid.x_of_node.reshape(nr, nc)[0]
+    y = grid.y_of_node.reshape(nr, nc)[:, 0]
+    closed = (grid.status_at_node == NodeStatus.CLOSED).reshape(nr, nc)
+    layers = [("debris_flow__solid_depth", "solid"), ("debris_flow__water_depth", "water"),
+              ("debris_flow__air_depth", "air")]  # fmt: skip
+    fig, axes = plt.subplots(len(layers), 1, figsize=(10, 2.2 * len(layers)), sharex=True)
+    mask = np.asarray(grid.at_node["drainage_screen__mask"]).reshape(nr, nc)
+    for ax, (name, label) in zip(axes, layers, strict=True):
+        v = 100 * np.asarray(grid.at_node[name]).reshape(nr, nc)
+        v = np.ma.masked_where(closed | (v <= 0.0), v)
+        im = ax.pcolormesh(x, y, v, shading="nearest", cmap="viridis")
+        ax.contour(x, y, closed.astype(float), levels=[0.5], colors="k", linewidths=0.5)
+        if mask.any():
+            ax.contour(x, y, mask.astype(float), levels=[0.5], colors="r", linewidths=0.8)
+        ax.set_aspect("equal")
+        ax.set_ylabel("y (m)")
+        ax.set_title(f"{label} thickness at {result.summary.get('end_time_s', 10):g} s (cm); "
+                     "red: screen", fontsize=9)  # fmt: skip
+        fig.colorbar(im, ax=ax, shrink=0.8)
+    axes[-1].set_xlabel("x (m)")
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=120, format="png")
+    plt.close(fig)
+    return Path(path)
+
+
+def plot_profiles(profiles: dict, path, xlim=(-120.0, 25.0), wet_depth=0.01) -> Path:
+    """Profiles of h, h_s, h_w and n at each time, one row per model (the paper's Figure 5).
+
+    Parameters
+    ----------
+    profiles : dict
+        Model name -> :class:`xarray.Dataset` with ``height``, ``solid_height``,
+        ``water_height`` and ``porosity`` on ``time`` and ``x`` (as
+        :func:`landlab_geoflow.cases.dam_break.profiles` returns them).
+    path : path-like
+        The PNG to write.
+    xlim : (float, float)
+        x range (m).
+    wet_depth : float
+        Porosity is drawn where the height exceeds this (m).
+    """
+    plt = _pyplot()
+    models = list(profiles)
+    times = profiles[models[0]].time.values
+    fig, axes = plt.subplots(len(models), len(times), figsize=(3.6 * len(times), 3.2 * len(models)),
+                             sharex=True, sharey=True, squeeze=False)  # fmt: skip
+    for r, m in enumerate(models):
+        prof = profiles[m]
+        x = prof.x.values
+        for c, t in enumerate(times):
+            ax = axes[r, c]
+            ax.plot(x, prof["height"].values[c], "k-", lw=1.4, label="h")
+            ax.plot(x, prof["solid_height"].values[c], "-", c="tab:brown", label="h_s")
+            ax.plot(x, prof["water_height"].values[c], "-", c="tab:blue", label="h_w")
+            ax.set_xlim(*xlim)
+            ax.set_ylim(0, 11)
+            ax.set_title(f"{m}: t = {t:g} s", fontsize=9)
+            ax2 = ax.twinx()
+            n = prof["porosity"].values[c]
+            wet = prof["height"].values[c] > wet_depth
+            ax2.plot(x[wet], n[wet], ".", ms=1.5, c="tab:red", label="n")
+            ax2.set_ylim(0, 1.05)
+            if c == len(times) - 1:
+                ax2.set_ylabel("porosity n", color="tab:red")
+            else:
+                ax2.set_yticklabels([])
+            if c == 0:
+                ax.set_ylabel("height (m)")
+            if r == len(models) - 1:
+                ax.set_xlabel("x (m)")
+            if r == 0 and c == 0:
+                ax.legend(loc="upper left", fontsize=7)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=120, format="png")
+    plt.close(fig)
+    return Path(path)
