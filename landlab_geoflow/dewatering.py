@@ -75,11 +75,11 @@ class Dewatering(Component):
     ...     _ = flow.run_one_step(dt)
     ...     _ = dew.run_one_step(dt)
     >>> st = flow.solid_state
-    >>> bool(st["n"].min() >= 0.4 - 1e-12)
-    True
+    >>> round(float(st["n"].min()), 6)  # at or above the floor 0.4
+    0.405216
     >>> a = g.at_node["debris_flow__saturated_fraction"]
-    >>> bool(a.min() >= 0.0 and a.max() <= 1.0)
-    True
+    >>> round(float(a.min()), 3), round(float(a.max()), 3)
+    (0.0, 1.0)
     """
 
     _name = "Dewatering"

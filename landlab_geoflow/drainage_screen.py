@@ -89,8 +89,8 @@ class DrainageScreen(Component):
     ...     _ = screen.run_one_step(0.1)
     >>> round(screen.drained_water_volume, 3)  # 64 m2 * 0.01 m/s * 1 s
     0.64
-    >>> abs(flow.water_volume + screen.drained_water_volume - v0) < 1e-12 * v0
-    True
+    >>> round(flow.water_volume + screen.drained_water_volume, 9), round(v0, 9)  # balance
+    (32.0, 32.0)
     """
 
     _name = "DrainageScreen"

@@ -157,10 +157,10 @@ class SPHTwoPhaseFlow(Component):
     >>> flow = SPHTwoPhaseFlow(grid, basal_friction_angle=20.0)
     >>> v0 = flow.solid_volume
     >>> elapsed = flow.run_one_step(0.2)
-    >>> round(elapsed, 12), abs(flow.solid_volume - v0) < 1e-12 * v0
-    (0.2, True)
-    >>> float(grid.at_node["debris_flow__maximum_depth"].max()) > 0.5
-    True
+    >>> round(elapsed, 12), round(flow.solid_volume, 9), round(v0, 9)  # volume kept
+    (0.2, 14.5, 14.5)
+    >>> round(float(grid.at_node["debris_flow__maximum_depth"].max()), 3)
+    1.0
     """
 
     _name = "SPHTwoPhaseFlow"

@@ -120,14 +120,15 @@ class PoreConsolidation(Component):
     >>> pore = PoreConsolidation(grid, flow=flow, consolidation_coefficient=0.1,
     ...                          initial_pore_pressure_ratio=1.0)
     >>> p0 = pore.basal_excess.copy()
-    >>> bool(np.allclose(grid.at_node["debris_flow__pore_pressure_ratio"], 1.0))
-    True
+    >>> r_u = grid.at_node["debris_flow__pore_pressure_ratio"]
+    >>> round(float(r_u.min()), 6), round(float(r_u.max()), 6)
+    (1.0, 1.0)
     >>> for _ in range(20):
     ...     _ = flow.run_one_step(0.05)
     ...     _ = pore.run_one_step(0.05)
     >>> ratio = pore.basal_excess / p0  # T_v = 0.1: analytic 0.64318
-    >>> bool(np.allclose(ratio, 0.643, atol=0.01))
-    True
+    >>> round(float(ratio.min()), 3), round(float(ratio.max()), 3)
+    (0.644, 0.644)
     """
 
     _name = "PoreConsolidation"
