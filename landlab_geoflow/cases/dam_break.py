@@ -1,4 +1,4 @@
-"""The paper's two-phase dam break (section 3.1, Figure 5; model-spec V8).
+"""The paper's two-phase dam break (section 3.1, Figure 5; case V8, docs/dewatering.md).
 
 A 10 m high saturated column (rho_s 2400, rho_w 1000, n0 0.42) rests on a
 horizontal bed against a right wall; the left dam is removed at t = 0. The
@@ -8,7 +8,7 @@ porosity reaches n_min = 0.40 (two-layer model) or keeps compacting below it
 (the "previous model").
 
 The paper gives only the densities, n0, n_min, V_T, the 10 m height and the
-snapshot times. Assumed (model-spec V8), each a parameter:
+snapshot times. Assumed (docs/dewatering.md), each a parameter:
 
 - heights h_s = 5.8 m, h_w = 4.2 m (``composition="porosity"``, consistent
   with n0 = 0.42, the default). The paper's h_s = 6 m, h_w = 4 m
@@ -16,7 +16,7 @@ snapshot times. Assumed (model-spec V8), each a parameter:
   n = 0.40 = n_min;
 - a horizontal bed, a 20 m reservoir against the right wall, 250 m of dry bed
   to the left (the open left edge takes what reaches it; tallied as outflow);
-- basal friction 30 deg (model-spec V8's variant; with its default of 20 deg
+- basal friction 30 deg (with 20 deg
   the solid still moves at 19 % of its peak speed at 10 s, while the paper's
   Figure 5a4 shows it at rest), Manning 0.01 for the water, no turbulent
   term, drag exponent m = 1, S_r = 0;

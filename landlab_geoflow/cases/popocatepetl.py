@@ -1,4 +1,4 @@
-"""The Popocatepetl 22 January 2001 lahar (paper section 3.3; model-spec V10) from Python.
+"""The Popocatepetl 22 January 2001 lahar (paper section 3.3; case V10, docs/cases.md) from Python.
 
 The case is the built-in run configuration ``cases/configs/popocatepetl.toml``
 (the same one ``geoflow run --case popocatepetl`` runs) on the bundled
@@ -52,7 +52,7 @@ def popocatepetl(overrides: dict | None = None, progress: bool | None = False) -
 
 
 def fronts(result, threshold: float = 0.05, zone: float = 300.0) -> list[dict]:
-    """Solid and water fronts along the thalweg at each snapshot (model-spec V10 checks).
+    """Solid and water fronts along the thalweg at each snapshot (the V10 checks of docs/cases.md).
 
     For every snapshot time: ``solid_front_m`` and ``water_front_m`` (distance
     along the thalweg from the release's upstream end to the farthest node with

@@ -1,4 +1,4 @@
-"""The Trondheim (NTNU) screen flume of the paper's section 3.2 (Figures 6-9; model-spec V9).
+"""The Trondheim (NTNU) screen flume of the paper's section 3.2 (Figures 6-9; case V9).
 
 25 L of saturated debris (solid concentration 0.60: V_s = 15 L, V_w = 10 L,
 n0 = 0.40; rho_s 2750, rho_w 1000, mixture 2050) is released at the top of a
