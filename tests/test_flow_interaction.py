@@ -165,7 +165,8 @@ def test_v5_pore_pressure_reduces_friction():
             assert np.all(f2.solid_particles.vx == 0.0)
         else:
             assert f2.solid_particles.vx[0] == pytest.approx(a, rel=1e-3)
-    assert flow.solid_particles.size > 0
+    # the densities in a: rho_bar = 0.58 * 2400 + 0.42 * 1000 = 1812, rho' = rho_bar - rho_w
+    assert (rhob, rhop) == pytest.approx((1812.0, 812.0), rel=1e-12)
 
 
 def test_v5_darcy_seepage_through_held_skeleton():

@@ -66,6 +66,61 @@ def test_v1_convergence_reported(capsys):
         print(f"\nV1 Ritter E1(h) {errs} observed orders {orders}")
     assert errs[0] > errs[1] > errs[2]
     assert errs[2] < 0.005
+    # docs/flow.md, V1 orders: criterion p >= 0.7 (measured 0.80, 0.78 on 2026-12-17)
+    assert np.all(orders >= 0.7), (errs, orders)
+
+
+def _sine_wave_strip(dt, terminal_velocity, two_phase=True):
+    """Smooth periodic 1-D wave (amplitude 10 %, wavelength 20 m) stepped at a fixed dt.
+
+    cfl = 1 and max_time_step = dt make every step exactly dt (the CFL step here is ~0.25 s).
+    Two-phase: h_s = 0.58 (1 + 0.1 sin), h_w = 0.42 (1 - 0.1 sin), so n varies and the
+    phases move relative to each other under the drag."""
+    dx, length = 0.25, 20.0
+    grid = RasterModelGrid((3, int(length / dx)), xy_spacing=dx)
+    grid.set_looped_boundaries(True, True)
+    grid.add_zeros("topographic__elevation", at="node")
+    s = np.sin(2 * np.pi * grid.x_of_node / length)
+    if two_phase:
+        grid.add_field("debris_flow__release_solid_thickness", 0.58 * (1 + 0.1 * s), at="node")
+        grid.add_field("debris_flow__release_water_thickness", 0.42 * (1 - 0.1 * s), at="node")
+    else:
+        grid.add_field("debris_flow__release_water_thickness", 1.0 + 0.1 * s, at="node")
+    flow = SPHTwoPhaseFlow(grid, dimension=1, basal_friction_angle=0.0, cfl=1.0,
+                           max_time_step=dt, terminal_velocity=terminal_velocity)  # fmt: skip
+    flow.run_one_step(1.0)
+    state = []
+    for p in (flow.water_particles, flow.solid_particles):
+        o = np.argsort(p.ids)
+        state += [p.x[o], p.vx[o]]
+    return np.concatenate(state)
+
+
+def _observed_time_orders(terminal_velocity, two_phase, dts):
+    """Richardson estimate without a reference: p = log2(|u_dt - u_dt/2| / |u_dt/2 - u_dt/4|)."""
+    u = [_sine_wave_strip(dt, terminal_velocity, two_phase) for dt in dts]
+    d = np.array([np.abs(a - b).max() for a, b in zip(u[:-1], u[1:], strict=True)])
+    return d, np.log2(d[:-1] / d[1:])
+
+
+@pytest.mark.parametrize("two_phase, vt", [(False, 5.0), (True, 0.5)])
+def test_verlet_time_integration_is_second_order(two_phase, vt):
+    """docs/flow.md: the velocity-Verlet step is second order. Measured 2.00, 2.00 (water) and
+    2.00, 2.00 (two phases, V_T = 0.5 m/s) at dt 0.025 -> 0.003125 s; first order would give 1."""
+    d, orders = _observed_time_orders(vt, two_phase, (0.025, 0.0125, 0.00625, 0.003125))
+    assert np.all((orders >= 1.8) & (orders <= 2.2)), (d, orders)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="with weak drag (V_T = 5 m/s, two phases) the observed order falls with dt: "
+    "1.73 / 1.55 between dt 0.0125 -> 0.0015625 s (Richardson; 1.65 / 1.48 / 1.38 against a "
+    "dt/128 reference), so a first-order error term in the two-phase step, which strong drag "
+    "(V_T = 0.5 m/s: 2.00 / 2.00) hides, measured 2026-12-18 on the 2-core machine",
+)
+def test_verlet_second_order_with_weak_drag():
+    d, orders = _observed_time_orders(5.0, True, (0.0125, 0.00625, 0.003125, 0.0015625))
+    assert np.all((orders >= 1.8) & (orders <= 2.2)), (d, orders)
 
 
 def test_v1_two_phase_uniform_porosity_stays_uniform():
@@ -112,14 +167,21 @@ def test_v7_outflow_is_tallied():
     grid = _walled_pool(open_right=True)
     flow = SPHTwoPhaseFlow(grid, basal_friction_angle=0.0, terminal_velocity=0.5)
     vs0, vw0 = flow.solid_volume, flow.water_volume
-    flow.run_one_step(25.0)
-    assert flow.outflow_water_volume > 0.0
+    flow.run_one_step(10.0)  # about half has left by now (measured 0.50 of each phase)
+    assert 0.0 < flow.outflow_water_volume < vw0
     assert flow.solid_volume + flow.outflow_solid_volume == pytest.approx(vs0, rel=1e-12)
     assert flow.water_volume + flow.outflow_water_volume == pytest.approx(vw0, rel=1e-12)
     # particles in the outer half cells still reach the node fields
     area = grid.dx * grid.dy
     depth = grid.at_node["debris_flow__water_depth"]
     assert np.sum(depth) * area == pytest.approx(flow.water_volume, rel=1e-12)
+    # frictionless on a 5 % slope: from rest anywhere in the pool a particle reaches the open
+    # edge (x = 29.5 m) within sqrt(2 * 29.5 / (0.05 g)) = 11 s on gravity alone; by 25 s
+    # everything has left (measured: all out by 20 s) and the tallies hold the whole release
+    flow.run_one_step(15.0)
+    assert flow.water_particles.size == flow.solid_particles.size == 0
+    assert flow.outflow_water_volume == pytest.approx(vw0, rel=1e-12)
+    assert flow.outflow_solid_volume == pytest.approx(vs0, rel=1e-12)
 
 
 def test_v11_lake_at_rest_over_a_bump():
@@ -156,7 +218,12 @@ def test_v13_static_pile_does_not_move():
     s = flow.solid_particles
     o = np.argsort(s.ids)  # particles may be re-ordered: match them by id
     assert np.max(np.hypot(s.x[o] - x0, s.y[o] - y0)) < 0.1 * dx
-    assert hs.sum() > 0
+    # Coulomb: the driving slope 1/6 is below tan(30 deg) = 0.577, so the friction holds the
+    # pile exactly: no particle ever moves and the deposit is the release, node for node
+    assert np.max(np.hypot(s.vx, s.vy)) <= 1e-12
+    np.testing.assert_allclose(grid.at_node["debris_flow__solid_depth"], hs, atol=1e-12)
+    # the released volume is the cone's pi r^2 h / 3 = 37.699 m3 (node quadrature: 3e-4 low)
+    assert flow.solid_volume == pytest.approx(math.pi * 6.0**2 * 1.0 / 3.0, rel=1e-3)
 
 
 def test_results_do_not_depend_on_thread_count():
@@ -226,8 +293,13 @@ def test_particle_views_are_read_only_and_rk2_option():
     flow = SPHTwoPhaseFlow(grid, time_scheme="rk2")
     with pytest.raises(ValueError):
         flow.solid_particles.x[0] = 1.0
-    flow.run_one_step(0.5)
-    assert flow.particle_steps > 0
+    steps = 0
+    while flow.elapsed_time < 0.5 - 1e-12:  # one step per call at the stable step
+        flow.run_one_step(min(flow.calc_time_step(), 0.5 - flow.elapsed_time))
+        steps += 1
+    n = flow.solid_particles.size + flow.water_particles.size  # walls: nothing leaves
+    assert steps >= 2 and flow.particle_steps == steps * n
+    assert flow.elapsed_time == pytest.approx(0.5, abs=1e-12)
     assert np.isfinite(grid.at_node["debris_flow__maximum_impact_pressure"]).all()
     arrival = grid.at_node["debris_flow__arrival_time"]
     assert np.nanmin(arrival) == 0.0

@@ -54,7 +54,12 @@ def test_short_run_bookkeeping(short_run):
     for phase, v in released.items():
         total = getattr(f, f"{phase}_volume") + getattr(f, f"outflow_{phase}_volume")
         assert total == pytest.approx(v, rel=1e-12)
-    assert short_run.summary["runout_m"] > 5_000.0  # it runs down the gorge
+    # The runout against the converged one: 11,336 m at the paper's 5 m particles, within 1 %
+    # from 20 m on, 10,964 m (-3 %) at 30 m (docs/cases.md). These 40 m particles are coarser
+    # still (measured 10,090 m, -11 %, 2026-12-18): at most 15 % short of the converged
+    # runout, never beyond it by more than the time-step noise.
+    converged = 11_336.0
+    assert 0.85 * converged <= short_run.summary["runout_m"] <= converged + RUNOUT_NOISE_M
 
 
 def test_short_run_peclet_number_in_the_flow_body(short_run):

@@ -27,7 +27,15 @@ def no_screen():
 def test_result_and_grid(low):
     assert isinstance(low, CaseResult)
     assert "drainage_screen__mask" in low.grid.at_node
-    assert low.grid.at_node["drainage_screen__mask"].sum() > 0
+    # the screen: 1.0 m along the 17 deg bed from 4.4 m (the case's choice), i.e. 0.956 m in
+    # plan, 38.2 cells of 2.5 cm, across the whole 0.3 m channel floor (13 node rows)
+    g = low.grid
+    mask = g.at_node["drainage_screen__mask"].reshape(g.shape) == 1
+    cols, rows = np.flatnonzero(mask.any(axis=0)), np.flatnonzero(mask.any(axis=1))
+    assert abs(cols.size - math.cos(math.radians(17.0)) / g.dx) <= 1.0
+    assert rows.size == round(0.3 / g.dy) + 1
+    s = g.at_node["flume__bed_distance"].reshape(g.shape)[mask]
+    assert s.min() >= 4.4 and s.max() <= 5.4
     assert low.gauges.flow_height.dims == ("time", "gauge")
     assert float(low.snapshots.time[-1]) == 10.0
 
@@ -38,14 +46,15 @@ def test_deposit_on_screen(low):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="the paper's ~2 cm (<= 3 cm) in the deposition area held only at a time step too long "
-    "to be converged: the code before the velocity-Verlet step gave 1.0 / 4.4 / 3.5 cm (drained "
-    "3.3 / 1.4 / 0.7 L) at cfl 0.3 / 0.15 / 0.075; the velocity-Verlet code 4.5 / 3.7 cm (0.9 / "
-    "0.7 L) at cfl 0.3 / 0.15 (4.6 cm, 0.95 L at cfl 0.3 on 2026-12-18); phi 26.8 / 27.0 deg: "
-    "4.2 / 4.1 cm (docs/cases.md)",
+    reason="the paper reports a ~2 cm maximum deposit in the deposition area (section 3.2, "
+    "Figure 7); we get 4.6 cm (4.58 cm, drained 0.95 L, cfl 0.3, measured 2026-12-18), "
+    "3.7 cm at cfl 0.15 (2026-12-17), 4.2 / 4.1 cm at phi 26.8 / 27.0 deg (docs/cases.md); "
+    "the code before the velocity-Verlet step gave 1.0 / 4.4 / 3.5 cm at cfl 0.3 / 0.15 / 0.075",
 )
 def test_deposit_in_deposition_area(low):
-    assert low.summary["deposition_area_max_m"] <= 0.03
+    # 2 +/- 1 cm: the paper's ~2 cm with the same +/- 1 cm reading of a figure as the screen's
+    # 7 +/- 2 cm above; a mass that stops short of the deposition area (0 cm) fails too
+    assert 0.01 <= low.summary["deposition_area_max_m"] <= 0.03
 
 
 def test_front_arrives_in_gauge_order(low):
@@ -73,7 +82,16 @@ def test_volume_bookkeeping(low, high, no_screen):
         vs0 = f.solid_volume + f.outflow_solid_volume
         assert abs(s["solid_volume_balance"]) <= 1e-10 * vs0
         assert abs(s["water_volume_balance"]) <= 1e-10 * 0.010
-    assert low.summary["drained_water_volume_m3"] > 0.0
+    # drained water: the low-permeability run 0.95 L at cfl 0.3 (docs/cases.md, 2026-12-18),
+    # converging from above with the time step (0.9 / 0.7 L at cfl 0.3 / 0.15, 2026-12-17):
+    # the band 0.6-1.2 L holds that spread; never more than the 10 L released
+    assert 0.6e-3 <= low.summary["drained_water_volume_m3"] <= 1.2e-3
+    # the more permeable soil desaturates faster (paper section 3.2): most of its 10 L drains
+    # (8.6 L, docs/cases.md), and at least five times what the low-permeability run drains
+    # (V_T and so k are 25 times larger)
+    assert high.summary["drained_water_volume_m3"] <= 0.010
+    assert high.summary["drained_water_volume_m3"] >= 5.0 * low.summary["drained_water_volume_m3"]
+    assert no_screen.summary["drained_water_volume_m3"] == 0.0
     screen = low.components["DrainageScreen"]
     g = low.grid
     node_total = g.at_node["drainage_screen__drained_water_depth"].sum() * g.dx * g.dy
