@@ -112,8 +112,8 @@ def inclined_plane(
     >>> dem.grid.shape
     (5, 31)
     >>> z = dem.grid.at_node["topographic__elevation"].reshape(dem.grid.shape)[0]
-    >>> bool(abs((z[0] - z[1]) - np.tan(np.radians(30.0))) < 1e-12), float(z[-1])
-    (True, 0.0)
+    >>> round(float(z[0] - z[1]), 12), float(z[-1])  # tan(30 deg) per 1 m cell, then flat
+    (0.57735026919, 0.0)
     """
     if not 0.0 < slope_deg < 90.0:
         raise ValueError(f"slope_deg must be in (0, 90), got {slope_deg}")
@@ -208,8 +208,8 @@ def trondheim_flume(
     >>> dem = trondheim_flume(cell_size=0.05)
     >>> grid = dem.grid
     >>> screen = dem.grid.at_node["drainage_screen__mask"]
-    >>> bool(grid.status_at_node.max() == 4), int(screen.sum()) > 0
-    (True, True)
+    >>> int(grid.status_at_node.max()), int(screen.sum())  # 4: closed walls; screen nodes
+    (4, 133)
     """
     if not 0.0 < cell_size <= 0.05:
         raise ValueError("cell_size must be in (0, 0.05] m for the laboratory flume")

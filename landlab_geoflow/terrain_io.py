@@ -26,8 +26,8 @@ Examples
 >>> path = os.path.join(tempfile.mkdtemp(), "z.tif")
 >>> write_geotiff(grid, "topographic__elevation", path, geo)
 >>> grid2, geo2 = read_dem(path)
->>> np.array_equal(grid2.at_node["topographic__elevation"], z)
-True
+>>> float(np.abs(grid2.at_node["topographic__elevation"] - z).max())
+0.0
 >>> geo2.transform == geo.transform, geo2.crs == geo.crs
 (True, True)
 """

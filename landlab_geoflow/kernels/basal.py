@@ -11,8 +11,8 @@ Examples
 >>> f = coulomb_deceleration(np.array([math.tan(math.radians(20.0))]), np.array([1500.0]),
 ...     np.array([9.81]), np.array([1.0]), np.array([0.0]), np.array([1.0]), 2500.0,
 ...     np.array([0.6]))
->>> round(float(f[0]), 10) == round(9.81 * math.tan(math.radians(20.0)), 10)
-True
+>>> round(float(f[0]), 10), round(9.81 * math.tan(math.radians(20.0)), 10)
+(3.5705479982, 3.5705479982)
 """
 
 import numpy as np

@@ -184,8 +184,9 @@ def nodal_bed_derivatives(z, closed, dx, dy, perx=False, pery=False):
     >>> y, x = np.mgrid[0:4, 0:5].astype(float)
     >>> z = 2.0 * x - 3.0 * y + 0.5 * x * x
     >>> zx, zy, zxx, zxy, zyy = nodal_bed_derivatives(z, np.zeros(z.shape, bool), 1.0, 1.0)
-    >>> np.allclose(zx, 2.0 + x), np.allclose(zy, -3.0), np.allclose(zxx, 1.0)
-    (True, True, True)
+    >>> err = [np.abs(zx - (2.0 + x)).max(), np.abs(zy + 3.0).max(), np.abs(zxx - 1.0).max()]
+    >>> [round(float(e), 12) for e in err]  # exact on a quadratic
+    [0.0, 0.0, 0.0]
     """
     ny, nx = z.shape
     zf = z.reshape(-1)
@@ -509,8 +510,10 @@ def sample_bed(
     >>> hcell = hermite_cells(f(x, y), d[0], d[1], d[3], closed, 1.0, 1.0)
     >>> out, flag = sample_bed(np.array([4.3]), np.array([4.6]), 0.0, 0.0, 1.0, 1.0,
     ...                        f(x, y), *d, closed, hcell)
-    >>> bool(np.isclose(out[0, 0], f(4.3, 4.6))), bool(np.isclose(out[1, 0], 0.3 * 4.3**2 + 4.6))
-    (True, True)
+    >>> round(float(out[0, 0]), 6), round(f(4.3, 4.6), 6)  # elevation
+    (38.3107, 38.3107)
+    >>> round(float(out[1, 0]), 6), round(0.3 * 4.3**2 + 4.6, 6)  # x slope
+    (10.147, 10.147)
     """
     n = px.shape[0]
     ny, nx = z.shape
