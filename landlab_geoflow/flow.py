@@ -10,6 +10,8 @@ which in turn call the numba kernels of :mod:`landlab_geoflow.kernels`.
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 from landlab import Component, RasterModelGrid
 
@@ -118,6 +120,12 @@ class SPHTwoPhaseFlow(Component):
         grid whose top and bottom edges are LOOPED; particles at the same x in
         different rows act as one column (mass per unit width = volume / strip
         width), as in the paper's 1-D dam break and the analytic tests.
+    smoothing_length_law : {"isotropic", "stretched"}
+        2-D only. "isotropic" (default): ``l = kappa (m / h)^(1/2)``. "stretched":
+        the same up to 1.5 seeding areas ``m / h``, then ``l`` grows like the area
+        (the 1-D law), so that particles stretched along the flow keep neighbours
+        ahead of them and thin fronts do not stall (docs/flow.md, Heights and
+        smoothing length).
 
     Notes
     -----
@@ -216,6 +224,7 @@ class SPHTwoPhaseFlow(Component):
         dimension=2,
         pressure_gravity="bed_normal",
         wall_correction=True,
+        smoothing_length_law="isotropic",
     ):
         if not isinstance(grid, RasterModelGrid):
             raise ValueError("SPHTwoPhaseFlow needs a RasterModelGrid")
@@ -242,6 +251,7 @@ class SPHTwoPhaseFlow(Component):
             dimension=dimension,
             pressure_gravity=pressure_gravity,
             wall_correction=wall_correction,
+            smoothing_length_law=smoothing_length_law,
         )
         prm = self._params
         self._domain = Domain(grid, prm)
@@ -257,6 +267,7 @@ class SPHTwoPhaseFlow(Component):
         self._stage = None
         self._stale = False  # forces to re-evaluate (pore pressure or velocity were set)
         self._velocity_set = False
+        self._warned_periods = set()  # looped axes already warned about as too short
         self.initialize_output_fields()
         self.grid.at_node["debris_flow__arrival_time"].fill(np.nan)
         self._update_stage()
@@ -590,11 +601,25 @@ class SPHTwoPhaseFlow(Component):
         )  # fmt: skip
 
     def _store_heights(self, stage):
+        lmax = 0.0
         for key in ("s", "w"):
             d, p = stage.phase(key), self._state.phase(key)
             if d is not None:
                 p.height = np.ascontiguousarray(d.hp)
                 p.smoothing_length = np.ascontiguousarray(d.ell)
+                lmax = max(lmax, float(d.ell.max()))
+        per = self._domain.kernel_periods
+        for axis, period in (("x", per[0]), ("y", per[1])):
+            if 0.0 < period < 4.0 * lmax and axis not in self._warned_periods:
+                self._warned_periods.add(axis)
+                warnings.warn(
+                    f"the looped {axis} period ({period:g} m) is shorter than four smoothing "
+                    f"lengths (largest {lmax:.3g} m): kernel supports reach past half the "
+                    "period, the sums miss the nearer images and heights come out low; widen "
+                    "the strip (or use dimension=1 for a 1-D problem)",
+                    RuntimeWarning,
+                    stacklevel=3,
+                )
 
     # ---------------------------------------------------------------- output
     @property

@@ -247,6 +247,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "time_scheme": _flow_key("str", "time_scheme"),
         "pressure_gravity": _flow_key("str", "pressure_gravity"),
         "wall_correction": _flow_key("bool", "wall_correction"),
+        "smoothing_length_law": _flow_key(
+            "str", "smoothing_length_law", doc="2-D: isotropic, or stretched (fronts)"
+        ),
         "gravity": _flow_key("acceleration", "gravity"),
         "arrival_depth": _flow_key("length", "arrival_depth", doc="arrival-time threshold"),
         "consolidation_levels": Key(

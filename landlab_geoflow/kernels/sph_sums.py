@@ -37,10 +37,27 @@ def _height_sums(i, start, index, x, y, m, li, px, py, dim, gamma, aghost):
     return s, a + s * aghost[i]
 
 
+@njit(cache=True, inline="always")
+def _length(m, h, kappa, dim, a0, s0, gam):
+    """Smoothing length of a particle of mass m at height h, and the exponent p of
+    ``l ~ h^-p`` at that height.
+
+    Isotropic law ``l = kappa (m / h)^(1/dim)`` (p = 1/dim), unless ``gam > 1/dim``
+    and the particle's area ``A = m / h`` exceeds ``s0`` seeding areas ``a0``: then
+    ``l = kappa (a0 s0)^(1/2) (A / (a0 s0))^gam`` (p = gam; continuous at the onset).
+    """
+    if gam * dim > 1.0:
+        s = m / (h * a0)
+        if s > s0:
+            return kappa * math.sqrt(a0 * s0) * (s / s0) ** gam, gam
+    return kappa * (m / h) ** (1.0 / dim), 1.0 / dim
+
+
 @njit(cache=True, parallel=True, fastmath=True)
 def height_newton(
-    start, index, x, y, m, h, kappa, ell_lo, ell_hi, px, py, iters, tol, dim, gamma, aghost
-):
+    start, index, x, y, m, h, kappa, ell_lo, ell_hi, px, py, iters, tol, dim, gamma, aghost,
+    a0=1.0, s0=1.0, gam=0.0,
+):  # fmt: skip
     """Heights h_i = sum_j m_j W(r_ij, l_i) with l_i = kappa (m_i / h_i)^(1/dim).
 
     Rodriguez-Paz & Bonet (2005) Newton iteration on the coupled height and
@@ -52,6 +69,11 @@ def height_newton(
     ``gamma`` (1 away from walls) is the open fraction of each kernel: height sums
     are divided by it, so walls do not lower the heights (kernel truncation);
     ``aghost`` is the wall ghosts' share of alpha per unit height (0 away from walls).
+
+    ``a0``, ``s0``, ``gam``: the stretched law of :func:`_length` (default off): a
+    particle whose area exceeds ``s0`` seeding areas ``a0`` gets ``l ~ A^gam``; the
+    Newton step is then the one of ``l = C h^-gam``,
+    ``h <- h - R h / (h (1 - gam dim) + gam dim R + gam alpha)``.
 
     Returns
     -------
@@ -68,7 +90,7 @@ def height_newton(
         lo = ell_lo[i]
         hi_l = ell_hi[i]
         hi = h[i] if h[i] > 0.0 else m[i] / lo**dim
-        li = min(max(kappa * (m[i] / hi) ** (1.0 / dim), lo), hi_l)
+        li = min(max(_length(m[i], hi, kappa, dim, a0, s0, gam)[0], lo), hi_l)
         for _ in range(iters):
             s, a = _height_sums(i, start, index, x, y, m, li, px, py, dim, gamma, aghost)
             res = hi - s
@@ -76,12 +98,18 @@ def height_newton(
             if clamped or s <= 0.0:
                 hi = s if s > 0.0 else m[i] / hi_l**dim
             else:
-                den = dim * res + a
-                if den > 0.0:
-                    hi = hi * (1.0 - dim * res / den)
+                p = _length(m[i], hi, kappa, dim, a0, s0, gam)[1]
+                if p * dim == 1.0:
+                    den = dim * res + a
+                    if den > 0.0:
+                        hi = hi * (1.0 - dim * res / den)
+                    else:
+                        hi = s
                 else:
-                    hi = s
-            li_new = min(max(kappa * (m[i] / hi) ** (1.0 / dim), lo), hi_l)
+                    den = hi * (1.0 - p * dim) + p * dim * res + p * a
+                    step = hi - res * hi / den if den > 0.0 else s
+                    hi = step if step > 0.0 else s  # a step past zero: the summation
+            li_new = min(max(_length(m[i], hi, kappa, dim, a0, s0, gam)[0], lo), hi_l)
             done = abs(res) < tol * hi
             li = li_new
             if done:

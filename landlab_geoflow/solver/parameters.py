@@ -50,6 +50,7 @@ CHOICES = {
     "time_scheme": ("verlet", "rk4", "rk2"),
     "pressure_gravity": ("bed_normal", "vertical"),
     "dimension": (1, 2),
+    "smoothing_length_law": ("isotropic", "stretched"),
 }
 
 
@@ -140,6 +141,7 @@ class FlowParameters:
     dimension: int = 2
     pressure_gravity: str = "bed_normal"
     wall_correction: bool = True
+    smoothing_length_law: str = "isotropic"
 
     def __post_init__(self):
         conv = {}

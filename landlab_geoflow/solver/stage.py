@@ -134,6 +134,11 @@ class StageEvaluator:
     # Newton iterations per stage for the height / smoothing-length pair; each stage
     # starts from the previous one's values, so one iteration tracks the solution
     _NEWTON_ITERATIONS = 1
+    # the "stretched" smoothing-length law (2-D): beyond _STRETCH_ONSET seeding areas a
+    # particle's smoothing length grows like its area to the power _STRETCH_EXPONENT (the
+    # 1-D law), so that particles stretched in one direction keep their neighbours
+    _STRETCH_ONSET = 1.5
+    _STRETCH_EXPONENT = 1.0
 
     def __init__(self, params, domain, state, lists, timings):
         self.params = params
@@ -142,13 +147,20 @@ class StageEvaluator:
         self.lists = lists
         self.timings = timings
 
+    def _law(self):
+        """``(a0, s0, gam)`` of the smoothing-length law (``gam = 0``: isotropic)."""
+        prm = self.params
+        if prm.smoothing_length_law == "stretched" and self.domain.dim == 2:
+            return prm.particle_spacing**2, self._STRETCH_ONSET, self._STRETCH_EXPONENT
+        return 1.0, 1.0, 0.0
+
     def _heights(self, p, x, y, h_prev, lo, hi, pairs, gamma, aghost):
         dom = self.domain
         with self.timings.tick("summation"):
             h, ell, om = height_newton(
                 pairs[0], pairs[1], x, y, dom.sph_mass(p), h_prev, dom.kappa_eff, lo, hi,
                 dom.kernel_periods[0], dom.kernel_periods[1], self._NEWTON_ITERATIONS,
-                self._NEWTON_TOL, dom.kernel_periods[2], gamma, aghost,
+                self._NEWTON_TOL, dom.kernel_periods[2], gamma, aghost, *self._law(),
             )  # fmt: skip
         return h, ell, om
 
