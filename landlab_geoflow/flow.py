@@ -40,6 +40,11 @@ def _settable(name, doc):
     return property(lambda self: getattr(self._params, name), setter, doc=doc)
 
 
+def _read_only(name, doc):
+    """A read-only parameter property."""
+    return property(lambda self: getattr(self._params, name), doc=doc)
+
+
 class SPHTwoPhaseFlow(Component):
     """Two-phase (solid skeleton + pore water) depth-integrated SPH flow on a DEM.
 
@@ -129,18 +134,12 @@ class SPHTwoPhaseFlow(Component):
 
     Notes
     -----
-    Per phase, with ``Pi_w = 1/2 rho_w g_n alpha^2 h^2 + alpha h dp_mean`` and
-    ``T = 1/2 g_n h^2 [rho_2 (1 - alpha^2) + rho_1 alpha^2]``::
-
-        dv_s/dt = -(1/h_s) grad[(T - n Pi_w)/rho_s] - (Pi_w/(rho_s h_s)) grad n - tau_s + a_bed
-                  + (C/(rho_s h_s)) (v_w - v_s)
-        dv_w/dt = -(1/h_w) grad[n Pi_w/rho_w]   + (Pi_w/(rho_w h_w)) grad n - tau_w + a_bed
-                  - (C/(rho_w h_w)) (v_w - v_s)
-
-    with ``C = (h_w/n) n (1-n)(rho_s - rho_w) g / (V_T n^m)``, Coulomb friction
-    ``tan(phi) max(0, rho' g_n h - dp_b)`` on the solid and Manning on the water.
-    The equations as implemented, every choice where the paper is ambiguous and
-    the verification numbers are on the theory page ``docs/flow.md``.
+    Per phase the momentum balance holds the SPH pressure terms of the two-layer
+    closure, the bed's constraint and curvature terms, basal resistance (Coulomb on
+    the effective stress for the solid, Manning for the water) and the drag
+    ``C (v_w - v_s)``, ``C = (h_w/n) n (1-n)(rho_s - rho_w) g / (V_T n^m)``. The
+    equations as implemented, every choice where the paper is ambiguous and the
+    verification numbers are on the theory page ``docs/flow.md``.
 
     References
     ----------
@@ -327,30 +326,15 @@ class SPHTwoPhaseFlow(Component):
         """
         return ReadOnlyParticles(self._state.w, self._state.wid)
 
-    @property
-    def solid_density(self) -> float:
-        """Grain density rho_s (kg/m3)."""
-        return self._params.solid_density
-
-    @property
-    def water_density(self) -> float:
-        """Pore-water density rho_w (kg/m3)."""
-        return self._params.water_density
-
-    @property
-    def gravity(self) -> float:
-        """Gravitational acceleration g (m/s2)."""
-        return self._params.gravity
-
+    solid_density = _read_only("solid_density", "Grain density rho_s (kg/m3).")
+    water_density = _read_only("water_density", "Pore-water density rho_w (kg/m3).")
+    gravity = _read_only("gravity", "Gravitational acceleration g (m/s2).")
     terminal_velocity = _settable(
         "terminal_velocity",
         "Terminal (settling) velocity V_T of the drag law (m/s); settable between steps.",
     )
 
-    @property
-    def drag_exponent(self) -> float:
-        """Exponent m of the drag law (eq 35)."""
-        return self._params.drag_exponent
+    drag_exponent = _read_only("drag_exponent", "Exponent m of the drag law (eq 35).")
 
     def drag_permeability(self, porosity):
         """Darcy permeability (m/s) equivalent to the drag law at ``porosity``:
@@ -450,15 +434,7 @@ class SPHTwoPhaseFlow(Component):
         The basal value weakens friction (``max(0, rho' g_n h - dp_b)``); the
         mean enters the pressure terms. Both stay fixed until set again.
         """
-        st = self._state
-        b = np.ascontiguousarray(basal_excess, dtype=np.float64)
-        m = np.ascontiguousarray(mean_excess, dtype=np.float64)
-        if b.shape != (st.s.size,) or m.shape != (st.s.size,):
-            raise ValueError(f"pore pressures need one value per solid particle ({st.s.size})")
-        if not (np.all(np.isfinite(b)) and np.all(np.isfinite(m))):
-            raise ValueError("pore pressures must be finite")
-        st.dp_b = b.copy()
-        st.dp_mean = m.copy()
+        self._state.set_pore_pressure(basal_excess, mean_excess)
         self._stale = True
 
     @property
@@ -471,15 +447,7 @@ class SPHTwoPhaseFlow(Component):
 
         ``vx`` and ``vy`` are scalars or arrays with one value per particle.
         """
-        if phase not in ("solid", "water"):
-            raise ValueError(f"phase must be 'solid' or 'water', got {phase!r}")
-        p = self._state.s if phase == "solid" else self._state.w
-        vx = np.broadcast_to(np.asarray(vx, dtype=np.float64), (p.size,))
-        vy = np.broadcast_to(np.asarray(vy, dtype=np.float64), (p.size,))
-        if not (np.all(np.isfinite(vx)) and np.all(np.isfinite(vy))):
-            raise ValueError("velocities must be finite")
-        p.vx = np.ascontiguousarray(vx, dtype=np.float64).copy()
-        p.vy = np.ascontiguousarray(vy, dtype=np.float64).copy()
+        self._state.set_velocity(phase, vx, vy)
         self._stale = True
         self._velocity_set = True  # the bed-normal gravity's curvature term changes
 
@@ -608,9 +576,8 @@ class SPHTwoPhaseFlow(Component):
                 p.height = np.ascontiguousarray(d.hp)
                 p.smoothing_length = np.ascontiguousarray(d.ell)
                 lmax = max(lmax, float(d.ell.max()))
-        per = self._domain.kernel_periods
-        for axis, period in (("x", per[0]), ("y", per[1])):
-            if 0.0 < period < 4.0 * lmax and axis not in self._warned_periods:
+        for axis, period in self._domain.short_periods(lmax):
+            if axis not in self._warned_periods:
                 self._warned_periods.add(axis)
                 warnings.warn(
                     f"the looped {axis} period ({period:g} m) is shorter than four smoothing "

@@ -78,6 +78,13 @@ class Domain:
         """The grid's node status changed since the last :meth:`update`."""
         return self.grid.bc_set_code != self.bc_code
 
+    def short_periods(self, ell_max):
+        """``(axis, period)`` of the looped axes shorter than four smoothing lengths
+        ``ell_max``: kernel supports reach past half the period there, and the
+        nearest-image sums miss neighbours."""
+        per = self.kernel_periods
+        return [(a, p) for a, p in (("x", per[0]), ("y", per[1])) if 0.0 < p < 4.0 * ell_max]
+
     def ky(self, y):
         """y coordinates as the kernels see them (all zero in 1-D mode)."""
         return np.zeros_like(y) if self.dim == 1 else y

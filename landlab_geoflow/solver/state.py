@@ -122,6 +122,29 @@ class TwoPhaseState:
             self.wid = self.wid[keep]
         return True
 
+    def set_pore_pressure(self, basal_excess, mean_excess):
+        """Set the basal and depth-averaged excess pore pressure (Pa) of every solid."""
+        b = np.ascontiguousarray(basal_excess, dtype=np.float64)
+        m = np.ascontiguousarray(mean_excess, dtype=np.float64)
+        if b.shape != (self.s.size,) or m.shape != (self.s.size,):
+            raise ValueError(f"pore pressures need one value per solid particle ({self.s.size})")
+        if not (np.all(np.isfinite(b)) and np.all(np.isfinite(m))):
+            raise ValueError("pore pressures must be finite")
+        self.dp_b = b.copy()
+        self.dp_mean = m.copy()
+
+    def set_velocity(self, phase, vx, vy):
+        """Set the velocity (m/s; scalars or one value per particle) of ``phase``."""
+        if phase not in ("solid", "water"):
+            raise ValueError(f"phase must be 'solid' or 'water', got {phase!r}")
+        p = self.s if phase == "solid" else self.w
+        vx = np.broadcast_to(np.asarray(vx, dtype=np.float64), (p.size,))
+        vy = np.broadcast_to(np.asarray(vy, dtype=np.float64), (p.size,))
+        if not (np.all(np.isfinite(vx)) and np.all(np.isfinite(vy))):
+            raise ValueError("velocities must be finite")
+        p.vx = np.ascontiguousarray(vx, dtype=np.float64).copy()
+        p.vy = np.ascontiguousarray(vy, dtype=np.float64).copy()
+
     def take_water(self, volume):
         """Take ``volume`` (m3, one value per water particle, each in [0, particle
         volume]) out of the water particles (no outflow tally); a particle left with
