@@ -274,6 +274,7 @@ class SPHTwoPhaseFlow(Component):
 
     def _build_rooms(self, output=None):
         prm, dom, st, tm = self._params, self._domain, self._state, self._timings
+        dom.params = prm  # the settable parameters do not change the domain's geometry
         self._lists = NeighbourLists(prm, dom, st, tm)
         self._evaluator = StageEvaluator(prm, dom, st, self._lists, tm)
         self._interphase = Interphase(prm, dom, st)
