@@ -155,7 +155,7 @@ def local_step(ms, mw, c, vsx, vsy, vwx, vwy, asx, asy, awx, awy, f, bx, by, dt,
 
 
 @njit(cache=True, parallel=True)
-def interaction_update(own_is_solid, ms, mw, c, vs, vw, as_, aw, f, bx, by, dt, eps):
+def interaction_update(own_is_solid, ms, mw, c, sv, wv, f, bx, by, dt, eps):
     """:func:`local_step` for every particle of one phase.
 
     The other phase's values at the particle come interpolated from its
@@ -165,7 +165,9 @@ def interaction_update(own_is_solid, ms, mw, c, vs, vw, as_, aw, f, bx, by, dt, 
     ----------
     own_is_solid : bool
     ms, mw, c, f, bx, by : ndarray (n,)
-    vs, vw, as_, aw : ndarray (n, 2)
+    sv, wv : ndarray (n, 4)
+        The solid's and the water's velocity and mean explicit acceleration at
+        each particle, ``(vx, vy, ax, ay)``.
 
     Returns
     -------
@@ -185,14 +187,14 @@ def interaction_update(own_is_solid, ms, mw, c, vs, vw, as_, aw, f, bx, by, dt, 
             ms[i],
             mw[i],
             c[i],
-            vs[i, 0],
-            vs[i, 1],
-            vw[i, 0],
-            vw[i, 1],
-            as_[i, 0],
-            as_[i, 1],
-            aw[i, 0],
-            aw[i, 1],
+            sv[i, 0],
+            sv[i, 1],
+            wv[i, 0],
+            wv[i, 1],
+            sv[i, 2],
+            sv[i, 3],
+            wv[i, 2],
+            wv[i, 3],
             f[i],
             bx[i],
             by[i],

@@ -268,7 +268,8 @@ def shepard_weights(start, index, xt, yt, ellt, xs, ys, ms, hs, px, py, dim):
 
     ``weights[p] = A_k W_ik / sum_k A_k W_ik`` for pair ``p = (i, k)`` (0 for pairs
     outside the support and for empty rows): applying them with
-    :func:`apply_weights` gives :func:`shepard`'s interpolant of any values without
+    :func:`landlab_geoflow.kernels.cross_interpolation.other_phase_values` gives
+    :func:`shepard`'s interpolant of any values without
     evaluating the kernel again.
     """
     n = xt.shape[0]
@@ -280,28 +281,3 @@ def shepard_weights(start, index, xt, yt, ellt, xs, ys, ms, hs, px, py, dim):
             for p in range(start[i], start[i + 1]):
                 wts[p] *= inv
     return wts
-
-
-@njit(cache=True, parallel=True, fastmath=True)
-def apply_weights(start, index, wts, values):
-    """``out[i] = sum_p wts[p] values[index[p]]`` over row i of a pair list.
-
-    Parameters
-    ----------
-    values : ndarray, shape (n_source, q)
-
-    Returns
-    -------
-    out : ndarray, shape (n_target, q)
-    """
-    n = start.shape[0] - 1
-    q = values.shape[1]
-    out = np.zeros((n, q))
-    for i in prange(n):
-        for p in range(start[i], start[i + 1]):
-            w = wts[p]
-            if w != 0.0:
-                k = index[p]
-                for c in range(q):
-                    out[i, c] += w * values[k, c]
-    return out

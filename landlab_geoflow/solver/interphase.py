@@ -42,8 +42,9 @@ import numpy as np
 
 from ..kernels.basal import coulomb_deceleration, manning_implicit
 from ..kernels.closure import densities
+from ..kernels.cross_interpolation import other_phase_values
 from ..kernels.interaction import drag_coefficient, interaction_update
-from ..kernels.sph_sums import apply_weights, shepard_weights
+from ..kernels.sph_sums import shepard_weights
 
 __all__ = ["InteractionContext", "Interphase", "drag_permeability"]
 
@@ -85,6 +86,7 @@ class InteractionContext:
     hs_at: np.ndarray = None
     c_s: np.ndarray = None
     c_w: np.ndarray = None
+    partner_index: tuple = None
 
 
 class Interphase:
@@ -191,23 +193,23 @@ class Interphase:
         (ss, ww, sw, ws), (w_ss, w_ww, w_sw, w_ws) = ctx.weights
         q = vals_s.shape[1]
         src = vals_s if f_s is None else np.ascontiguousarray(np.column_stack((vals_s, f_s)))
-        sm_ss = apply_weights(ss[0], ss[1], w_ss, vals_s)
-        sm_ws = apply_weights(sw[0], sw[1], w_sw, vals_w)
-        sm_ww = apply_weights(ww[0], ww[1], w_ww, vals_w)
-        sm_sw = apply_weights(ws[0], ws[1], w_ws, src)
-        w_at_s = vals_s + (sm_ws - sm_ss)
-        s_at_w = vals_w + (sm_sw[:, :q] - sm_ww)
-        i, j, phi = ctx.partners
-        if i.size:
-            p1, q1 = phi[:, None], 1.0 - phi[:, None]
-            w_at_s[i] = p1 * vals_w[j] + q1 * w_at_s[i]
-            s_at_w[j] = p1 * vals_s[i] + q1 * s_at_w[j]
+        ps, phs, pw, phw = self._partners_by_target(ctx)
+        w_at_s = other_phase_values(*ss, w_ss, *sw, w_sw, vals_s, vals_w, ps, phs)
+        at_w = other_phase_values(*ww, w_ww, *ws, w_ws, vals_w, src, pw, phw)
         if f_s is None:
-            return w_at_s, s_at_w
-        f_at_w = np.ascontiguousarray(sm_sw[:, q])
-        if i.size:
-            f_at_w[j] = phi * f_s[i] + (1.0 - phi) * f_at_w[j]
-        return w_at_s, s_at_w, f_at_w
+            return w_at_s, at_w
+        return w_at_s, np.ascontiguousarray(at_w[:, :q]), np.ascontiguousarray(at_w[:, q])
+
+    def _partners_by_target(self, ctx):
+        """Per particle of each phase, its partner's index (or -1) and weight."""
+        if ctx.partner_index is None:
+            i, j, phi = ctx.partners
+            ns, nw = ctx.own_s.shape[0], ctx.own_w.shape[0]
+            ps, pw = np.full(ns, -1, np.int64), np.full(nw, -1, np.int64)
+            phs, phw = np.zeros(ns), np.zeros(nw)
+            ps[i], phs[i], pw[j], phw[j] = j, phi, i, phi
+            ctx.partner_index = (ps, phs, pw, phw)
+        return ctx.partner_index
 
     def solve(self, d, ctx, f_s, dt):
         """The exact two-body solve of both phases from an interaction context."""
@@ -219,20 +221,17 @@ class Interphase:
         vw1, vwb = np.zeros((nw, 2)), np.zeros((nw, 2))
         own_s, own_w, w_at_s, s_at_w = ctx.own_s, ctx.own_w, ctx.w_at_s, ctx.s_at_w
 
-        def cols(a, k):
-            return np.ascontiguousarray(a[:, k : k + 2])
-
         if ns:
             ds = d.s
             vs1, vsb, held = interaction_update(
-                True, rs * ds.hp, rw * ctx.hw_at, ctx.c_s, cols(own_s, 0), cols(w_at_s, 0),
-                cols(own_s, 2), cols(w_at_s, 2), f_s, ds.bx, ds.by, dt, eps,
+                True, rs * ds.hp, rw * ctx.hw_at, ctx.c_s, own_s, w_at_s, f_s, ds.bx, ds.by,
+                dt, eps,
             )  # fmt: skip
         if nw:
             dw = d.w
             vw1, vwb, _ = interaction_update(
-                False, rs * ctx.hs_at, rw * dw.hp, ctx.c_w, cols(s_at_w, 0), cols(own_w, 0),
-                cols(s_at_w, 2), cols(own_w, 2), ctx.f_at_w, dw.bx, dw.by, dt, eps,
+                False, rs * ctx.hs_at, rw * dw.hp, ctx.c_w, s_at_w, own_w, ctx.f_at_w, dw.bx,
+                dw.by, dt, eps,
             )  # fmt: skip
             if prm.manning_n > 0.0:
                 bxw, byw = dw.bx, dw.by
