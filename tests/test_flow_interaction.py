@@ -175,3 +175,52 @@ def test_v5_darcy_seepage_through_held_skeleton():
     flow.run_one_step(2.0)
     assert np.all(flow.solid_particles.vx == 0.0)
     np.testing.assert_allclose(flow.water_particles.vx, 8.982e-4, rtol=5e-3)
+
+
+def _locked_slope_offset(t_end, cfl):
+    """Water centroid minus solid centroid (m) of a locked mixture sliding down a Manning
+    slope: 1-D periodic strip at 8 deg, friction 4 deg, Manning 0.05, V_T = 1e-3 m/s
+    (lambda ~ 1e4 1/s), 1.2 m solid + 0.8 m water over 40 m, particles at 0.5 m."""
+    from landlab import RasterModelGrid
+
+    from landlab_geoflow import SPHTwoPhaseFlow
+
+    dx, period = 0.5, 200.0
+    grid = RasterModelGrid((3, int(period / dx)), xy_spacing=dx)
+    grid.set_looped_boundaries(True, True)
+    grid.add_zeros("topographic__elevation", at="node")
+    rel = (grid.x_of_node > 20.0) & (grid.x_of_node < 60.0)
+    grid.add_field("debris_flow__release_solid_thickness", np.where(rel, 1.2, 0.0), at="node")
+    grid.add_field("debris_flow__release_water_thickness", np.where(rel, 0.8, 0.0), at="node")
+    flow = SPHTwoPhaseFlow(grid, dimension=1, bed_slope_angle=8.0, basal_friction_angle=4.0,
+                           manning_n=0.05, terminal_velocity=1e-3, particle_spacing=dx,
+                           cfl=cfl)  # fmt: skip
+    flow.run_one_step(t_end)
+    s, w = flow.solid_particles, flow.water_particles
+    ref = s.x[0]
+
+    def centroid(p):  # positions unwrapped around one particle (the strip is periodic)
+        d = p.x - ref
+        d -= period * np.round(d / period)
+        return np.sum(p.volume * d) / p.volume.sum()
+
+    return centroid(w) - centroid(s)
+
+
+def test_manning_inside_the_drag_solve_keeps_locked_phases_together():
+    """Manning's resistance of the water is part of the exact two-body solve: locked phases
+    slow down together. Applied after the solve (the former splitting) the water drifted
+    1.0-1.5 m from its skeleton in 40 s, differently for each step (2026-12-18); now the
+    offset is 5 mm at 20 s whatever the step (cfl 0.9 against 0.3: steps 3x apart)."""
+    offsets = [_locked_slope_offset(20.0, cfl) for cfl in (0.9, 0.3)]
+    assert max(abs(o) for o in offsets) < 0.02, offsets
+    assert abs(offsets[0] - offsets[1]) < 0.005, offsets
+
+
+@pytest.mark.slow
+def test_locked_phases_on_a_manning_slope_for_hundreds_of_seconds():
+    """Measured 2026-12-18: -3.9 cm after 200 s at 9.3 m/s (100 x the 40 m mixture's
+    length travelled)."""
+    offsets = [_locked_slope_offset(200.0, cfl) for cfl in (0.9, 0.3)]
+    assert max(abs(o) for o in offsets) < 0.05, offsets
+    assert abs(offsets[0] - offsets[1]) < 0.01, offsets

@@ -1,5 +1,6 @@
-"""Basal resistance (docs/flow.md, Basal resistance): Coulomb friction with pore pressure,
-Voellmy turbulence and Manning's law, per unit mass of the phase.
+"""Basal resistance (docs/flow.md, Basal resistance): Coulomb friction with pore pressure
+and Voellmy turbulence, per unit mass of the solid (Manning's law of the water is part of
+the exact two-body solve, :mod:`landlab_geoflow.kernels.interaction`).
 
 ``slope_factor`` is ``sqrt(1 + |grad b|^2)`` (bed area per horizontal area) in
 DEM mode and 1 in bed-fitted mode; heights are vertical in DEM mode.
@@ -54,24 +55,3 @@ def voellmy_acceleration(vx, vy, speed3, rho_bar, xi, g, slope_factor, rho_s, hs
         ax[i] = -a * vx[i]
         ay[i] = -a * vy[i]
     return ax, ay
-
-
-@njit(cache=True, parallel=True)
-def manning_implicit(vx, vy, vbx, vby, speed3, h_n, n_m, g, dt):
-    """Semi-implicit Manning update of the water, in place, with its mean velocity.
-
-    ``v <- v / (1 + dt g n_m^2 |V| / h_n^(4/3))`` (docs/flow.md, Basal resistance): per unit water
-    mass, the deceleration ``g n_m^2 |V| V / h_n^(4/3)``. The step's mean
-    velocity (vbx, vby) is lowered by half the velocity change.
-    """
-    m = vx.shape[0]
-    for i in prange(m):
-        if n_m <= 0.0 or h_n[i] <= 0.0:
-            continue
-        k = 1.0 + dt * g * n_m * n_m * speed3[i] / h_n[i] ** (4.0 / 3.0)
-        nvx = vx[i] / k
-        nvy = vy[i] / k
-        vbx[i] -= 0.5 * (vx[i] - nvx)
-        vby[i] -= 0.5 * (vy[i] - nvy)
-        vx[i] = nvx
-        vy[i] = nvy

@@ -9,20 +9,24 @@ step-mean explicit accelerations ``a_s``, ``a_w`` and the solid's basal
 friction ``f`` (opposing its motion)::
 
     dv_s/dt = a_s - f e + (C / m_s)(v_w - v_s)
-    dv_w/dt = a_w       - (C / m_w)(v_w - v_s)
+    dv_w/dt = a_w       - (C / m_w)(v_w - v_s) - k_M v_w
 
-is solved in closed form: the mixture velocity ``V`` moves with the mean force
-and the relative velocity ``u = v_w - v_s`` relaxes exponentially at rate
-``lambda = C (m_s + m_w) / (m_s m_w)`` toward ``a_rel / lambda``. This is exact
-for any ``lambda dt`` (no stiffness limit) and reproduces Darcy seepage through
-a held skeleton. A solid at rest stays exactly at rest while friction can hold
+is solved in closed form. Without the water's own resistance (``k_M = 0``) the
+mixture velocity ``V`` moves with the mean force and the relative velocity
+``u = v_w - v_s`` relaxes exponentially at rate ``lambda = C (m_s + m_w) / (m_s m_w)``
+toward ``a_rel / lambda``. With Manning's resistance of the water linearised at the
+step's start, ``k_M = g n_m^2 |V_w| / h^(4/3)``, the 2x2 system is solved through
+its eigen-decomposition (two decay rates ``mu_1 > mu_2 > 0``, ``mu_1 mu_2 = k_M C / m_s``),
+so locked phases feel the water's resistance together and do not separate. Both
+are exact for any ``lambda dt`` (no stiffness limit) and reproduce Darcy seepage
+through a held skeleton. A solid at rest stays exactly at rest while friction can hold
 the net force on it (drag included); a moving solid that friction would reverse
 within the step stops (Coulomb projection; docs/flow.md, Drag).
 
 Examples
 --------
 >>> import math
->>> # relative-velocity decay, spec V6: v_s(0) = 0, v_w(0) = 1, lambda = 4.9377 1/s
+>>> # relative-velocity decay (V6): v_s(0) = 0, v_w(0) = 1, lambda = 4.9377 1/s
 >>> ms, mw = 2400 * 5.8, 1000 * 4.2
 >>> C = drag_coefficient_point(0.42, 4.2, 2400.0, 1000.0, 9.81, 5.0, 1.0)
 >>> out = local_step(ms, mw, C, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.1, 0.0)
@@ -64,9 +68,47 @@ def _g1h1(x):
     return g1, (1.0 - g1) / x
 
 
+@njit(cache=True, inline="always")
+def _relax(v, a, k, dt):
+    """``dv/dt = a - k v`` over ``dt`` (k >= 0): end and mean velocity."""
+    if k <= 0.0:
+        return v + a * dt, v + 0.5 * a * dt
+    g1, h1 = _g1h1(k * dt)
+    return v * (1.0 - k * dt * g1) + a * dt * g1, v * g1 + a * dt * h1
+
+
+@njit(cache=True, inline="always")
+def _coupled(vs, vw, r_s, r_w, a, b, k, dt):
+    """One component of ``dv_s/dt = r_s + a (v_w - v_s)``,
+    ``dv_w/dt = r_w - b (v_w - v_s) - k v_w`` over ``dt`` (a, b, k > 0): end and mean
+    velocities ``(s1, w1, sb, wb)`` from the eigen-decomposition of the 2x2 matrix
+    (eigenvalues ``-mu1 < -mu2 < 0``)."""
+    ws = a * (vw - vs) + r_s  # initial rates A v0 + r
+    ww = b * (vs - vw) - k * vw + r_w
+    aws = -a * ws + a * ww  # A applied to them
+    aww = b * ws - (b + k) * ww
+    tot = a + b + k
+    sq = math.sqrt(max(tot * tot - 4.0 * a * k, 0.0))
+    mu1 = 0.5 * (tot + sq)
+    mu2 = 2.0 * a * k / (tot + sq)
+    g1a, h1a = _g1h1(mu1 * dt)
+    g1b, h1b = _g1h1(mu2 * dt)
+    p1s, p1w = -(aws + mu2 * ws) / sq, -(aww + mu2 * ww) / sq  # projections on the modes
+    p2s, p2w = (aws + mu1 * ws) / sq, (aww + mu1 * ww) / sq
+    s1 = vs + dt * (g1a * p1s + g1b * p2s)
+    w1 = vw + dt * (g1a * p1w + g1b * p2w)
+    sb = vs + dt * (h1a * p1s + h1b * p2s)
+    wb = vw + dt * (h1a * p1w + h1b * p2w)
+    return s1, w1, sb, wb
+
+
 @njit(cache=True)
-def local_step(ms, mw, c, vsx, vsy, vwx, vwy, asx, asy, awx, awy, f, bx, by, dt, eps):
+def local_step(ms, mw, c, vsx, vsy, vwx, vwy, asx, asy, awx, awy, f, bx, by, dt, eps, km=0.0):
     """One step of the local two-body problem (see module docstring).
+
+    ``km`` (1/s, >= 0) is a linear damping of the water velocity inside the solve
+    (Manning's resistance, linearised at the step's start: ``g n_m^2 |V| / h^(4/3)``);
+    with it the system is solved through the eigen-decomposition of its 2x2 matrix.
 
     Returns
     -------
@@ -76,32 +118,14 @@ def local_step(ms, mw, c, vsx, vsy, vwx, vwy, asx, asy, awx, awy, f, bx, by, dt,
         is at rest at the end of the step (else 0.0).
     """
     if ms <= 0.0:  # no solid: the water moves on its own
-        return (
-            vwx,
-            vwy,
-            vwx + awx * dt,
-            vwy + awy * dt,
-            vwx,
-            vwy,
-            vwx + 0.5 * awx * dt,
-            vwy + 0.5 * awy * dt,
-            0.0,
-        )
+        w1x, wbx = _relax(vwx, awx, km, dt)
+        w1y, wby = _relax(vwy, awy, km, dt)
+        return (vwx, vwy, w1x, w1y, vwx, vwy, wbx, wby, 0.0)
     drag = mw > 0.0 and c > 0.0
     # water with the solid held at rest for the whole step
-    if drag:
-        kw = c / mw
-        g1, h1 = _g1h1(kw * dt)
-        ew = 1.0 - kw * dt * g1
-        hwx = vwx * ew + awx * dt * g1
-        hwy = vwy * ew + awy * dt * g1
-        hbx = vwx * g1 + awx * dt * h1
-        hby = vwy * g1 + awy * dt * h1
-    else:
-        hwx = vwx + awx * dt
-        hwy = vwy + awy * dt
-        hbx = vwx + 0.5 * awx * dt
-        hby = vwy + 0.5 * awy * dt
+    kw = c / mw + km if drag else km
+    hwx, hbx = _relax(vwx, awx, kw, dt)
+    hwy, hby = _relax(vwy, awy, kw, dt)
     sp0 = math.sqrt(vsx * vsx + vsy * vsy)
     if sp0 <= eps:
         nx = asx + (c / ms) * hbx if drag else asx
@@ -119,7 +143,11 @@ def local_step(ms, mw, c, vsx, vsy, vwx, vwy, asx, asy, awx, awy, f, bx, by, dt,
     fh = f / q
     aex = asx - fh * ex
     aey = asy - fh * ey
-    if drag:
+    if drag and km > 0.0:
+        a, b = c / ms, c / mw
+        s1x, w1x, sbx, wbx = _coupled(vsx, vwx, aex, awx, a, b, km, dt)
+        s1y, w1y, sby, wby = _coupled(vsy, vwy, aey, awy, a, b, km, dt)
+    elif drag:
         mt = ms + mw
         v0x = (ms * vsx + mw * vwx) / mt
         v0y = (ms * vsy + mw * vwy) / mt
@@ -155,7 +183,7 @@ def local_step(ms, mw, c, vsx, vsy, vwx, vwy, asx, asy, awx, awy, f, bx, by, dt,
 
 
 @njit(cache=True, parallel=True)
-def interaction_update(own_is_solid, ms, mw, c, sv, wv, f, bx, by, dt, eps):
+def interaction_update(own_is_solid, ms, mw, c, sv, wv, f, bx, by, dt, eps, km):
     """:func:`local_step` for every particle of one phase.
 
     The other phase's values at the particle come interpolated from its
@@ -168,6 +196,8 @@ def interaction_update(own_is_solid, ms, mw, c, sv, wv, f, bx, by, dt, eps):
     sv, wv : ndarray (n, 4)
         The solid's and the water's velocity and mean explicit acceleration at
         each particle, ``(vx, vy, ax, ay)``.
+    km : ndarray (n,)
+        Linear damping rate of the water velocity (Manning), 1/s.
 
     Returns
     -------
@@ -200,6 +230,7 @@ def interaction_update(own_is_solid, ms, mw, c, sv, wv, f, bx, by, dt, eps):
             by[i],
             dt,
             eps,
+            km[i],
         )
         if own_is_solid:
             v1[i, 0], v1[i, 1], vb[i, 0], vb[i, 1] = r[0], r[1], r[4], r[5]

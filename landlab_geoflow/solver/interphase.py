@@ -8,7 +8,8 @@ frozen at their step means and the drag per unit base area ``F = C (v_w - v_s)``
 with the mean force and the relative velocity relaxes exponentially at rate
 ``C (m_s + m_w) / (m_s m_w)``; a solid that friction can hold stays at rest, a moving
 solid that friction would reverse within the step stops. Manning's resistance of
-the water is applied implicitly after the solve.
+the water enters the same solve as a linear damping of the water velocity,
+``k_M = g n_m^2 |V| / h^(4/3)`` at the step's start.
 
 The other phase's velocity and acceleration at a particle are the particle's own
 values plus the difference of the two phases' Shepard interpolants at its position,
@@ -40,7 +41,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..kernels.basal import coulomb_deceleration, manning_implicit
+from ..kernels.basal import coulomb_deceleration
 from ..kernels.closure import densities
 from ..kernels.cross_interpolation import other_phase_values
 from ..kernels.interaction import drag_coefficient, interaction_update
@@ -215,7 +216,7 @@ class Interphase:
         """The exact two-body solve of both phases from an interaction context."""
         st, prm = self.state, self.params
         ns, nw = st.s.size, st.w.size
-        rs, rw, g = prm.solid_density, prm.water_density, prm.gravity
+        rs, rw = prm.solid_density, prm.water_density
         eps = self._EPS
         vs1, vsb, held = np.zeros((ns, 2)), np.zeros((ns, 2)), np.zeros(ns, dtype=bool)
         vw1, vwb = np.zeros((nw, 2)), np.zeros((nw, 2))
@@ -223,25 +224,32 @@ class Interphase:
 
         if ns:
             ds = d.s
+            km = self._manning_rate(w_at_s[:, 0], w_at_s[:, 1], ds)
             vs1, vsb, held = interaction_update(
                 True, rs * ds.hp, rw * ctx.hw_at, ctx.c_s, own_s, w_at_s, f_s, ds.bx, ds.by,
-                dt, eps,
+                dt, eps, km,
             )  # fmt: skip
         if nw:
             dw = d.w
+            km = self._manning_rate(own_w[:, 0], own_w[:, 1], dw)
             vw1, vwb, _ = interaction_update(
                 False, rs * ctx.hs_at, rw * dw.hp, ctx.c_w, s_at_w, own_w, ctx.f_at_w, dw.bx,
-                dw.by, dt, eps,
+                dw.by, dt, eps, km,
             )  # fmt: skip
-            if prm.manning_n > 0.0:
-                bxw, byw = dw.bx, dw.by
-                vx, vy = vw1[:, 0].copy(), vw1[:, 1].copy()
-                vbx, vby = vwb[:, 0].copy(), vwb[:, 1].copy()
-                sp = np.sqrt(vx * vx + vy * vy + (bxw * vx + byw * vy) ** 2)
-                manning_implicit(vx, vy, vbx, vby, sp, dw.h / dw.sf, prm.manning_n, g, dt)
-                vw1 = np.column_stack((vx, vy))
-                vwb = np.column_stack((vbx, vby))
         return vs1, vsb, held, vw1, vwb
+
+    def _manning_rate(self, vx, vy, d):
+        """Manning's resistance of the water as a linear damping rate (1/s) at the
+        step's start: ``k_M = g n_m^2 |V| / h_n^(4/3)``, with ``|V|`` the water speed
+        along the bed and ``h_n = h / sf`` the flow's bed-normal height there."""
+        n_m = self.params.manning_n
+        if n_m <= 0.0:
+            return np.zeros(vx.shape[0])
+        sp = np.sqrt(vx * vx + vy * vy + (d.bx * vx + d.by * vy) ** 2)
+        h_n = d.h / d.sf
+        with np.errstate(divide="ignore", invalid="ignore"):
+            k = self.params.gravity * n_m * n_m * sp / h_n ** (4.0 / 3.0)
+        return np.where(h_n > 0.0, k, 0.0)
 
     def shepard_weights(self, d):
         """Pair lists and Shepard weights of the interaction at evaluation ``d``:
