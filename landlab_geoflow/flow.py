@@ -131,6 +131,13 @@ class SPHTwoPhaseFlow(Component):
         (the 1-D law), so that particles stretched along the flow keep neighbours
         ahead of them and thin fronts do not stall (docs/flow.md, Heights and
         smoothing length).
+    partner_coupling : {"nearest", "none"}
+        "nearest" (default): a solid and a water particle that are each other's
+        nearest particle of the other phase and closer than 0.1 smoothing lengths
+        are partners: each takes the other's values in the exact drag solve
+        (blended by distance) and the Runge-Kutta schemes share their position
+        residual, so that locked phases move together. "none": every particle sees
+        the other phase through the Shepard interpolants only (docs/flow.md, Drag).
 
     Notes
     -----
@@ -224,6 +231,7 @@ class SPHTwoPhaseFlow(Component):
         pressure_gravity="bed_normal",
         wall_correction=True,
         smoothing_length_law="isotropic",
+        partner_coupling="nearest",
     ):
         if not isinstance(grid, RasterModelGrid):
             raise ValueError("SPHTwoPhaseFlow needs a RasterModelGrid")
@@ -251,6 +259,7 @@ class SPHTwoPhaseFlow(Component):
             pressure_gravity=pressure_gravity,
             wall_correction=wall_correction,
             smoothing_length_law=smoothing_length_law,
+            partner_coupling=partner_coupling,
         )
         prm = self._params
         self._domain = Domain(grid, prm)

@@ -250,6 +250,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "smoothing_length_law": _flow_key(
             "str", "smoothing_length_law", doc="2-D: isotropic, or stretched (fronts)"
         ),
+        "partner_coupling": _flow_key(
+            "str", "partner_coupling", doc="co-located partners in the drag: nearest or none"
+        ),
         "gravity": _flow_key("acceleration", "gravity"),
         "arrival_depth": _flow_key("length", "arrival_depth", doc="arrival-time threshold"),
         "consolidation_levels": Key(

@@ -47,7 +47,7 @@ def test_target_is_an_argument_with_the_same_default(part, arg, dotted):
 
 def test_every_part_has_targets():
     assert sorted(targets()) == sorted(RECEIVERS)
-    assert len(targets()["flow"]) == 18
+    assert len(targets()["flow"]) == 19
 
 
 def test_closure_targets_also_fit_the_flow_closure():
@@ -67,7 +67,7 @@ def test_min_porosity_default_builds_dewatering():
     assert SCHEMA["material"]["min_porosity"].default == DEFAULT_MIN_POROSITY
 
 
-@pytest.mark.parametrize("key", ["time_scheme", "pressure_gravity"])
+@pytest.mark.parametrize("key", ["time_scheme", "pressure_gravity", "partner_coupling"])
 def test_flow_choices_are_accepted_by_the_flow(key):
     from landlab import RasterModelGrid
 

@@ -23,9 +23,8 @@ FULL = {
     "run.output_times": ["0 s", "25 s", "500 s", "1000 s", "1500 s", "1800 s"],
 }
 # How far the runout moves when only the time-step sequence changes: cfl 0.28 / 0.30 / 0.32 gave
-# 11,314 / 11,293 / 11,293 m at V_T = 15 mm/s and 11,336 / 11,336 / 11,314 m at 150 mm/s (20 m
-# particles, deposition stop, 2026-12-18; 11,336 / 11,390 / 11,271 m with the RK4 step of
-# 2026-12-15): a change within this margin is not a trend.
+# 11,411 / 11,411 / 11,452 m at V_T = 15 mm/s and 11,530 / 11,530 / 11,484 m at 150 mm/s (20 m
+# particles, deposition stop, 2026-12-18): a change within this margin is not a trend.
 RUNOUT_NOISE_M = 120.0
 
 
@@ -54,11 +53,11 @@ def test_short_run_bookkeeping(short_run):
     for phase, v in released.items():
         total = getattr(f, f"{phase}_volume") + getattr(f, f"outflow_{phase}_volume")
         assert total == pytest.approx(v, rel=1e-12)
-    # The runout against the converged one: 11,336 m at the paper's 5 m particles, within 1 %
-    # from 20 m on, 10,964 m (-3 %) at 30 m (docs/cases.md). These 40 m particles are coarser
-    # still (measured 10,090 m, -11 %, 2026-12-18): at most 15 % short of the converged
+    # The runout against the converged one: 11,444 m at the paper's 5 m particles, within 1 %
+    # from 20 m on, 10,982 m (-4 %) at 30 m (docs/cases.md). These 40 m particles are coarser
+    # still (measured 10,180 m, -11 %, 2026-12-18): at most 15 % short of the converged
     # runout, never beyond it by more than the time-step noise.
-    converged = 11_336.0
+    converged = 11_444.0
     assert 0.85 * converged <= short_run.summary["runout_m"] <= converged + RUNOUT_NOISE_M
 
 
@@ -111,7 +110,7 @@ def test_full_run_water_front_leads_and_front_is_water(full_run):
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="measured: runout 11,293 m at V_T = 15 mm/s, 11,336 m at 150 mm/s and 11,422 m at 1500"
+    reason="measured: runout 11,411 m at V_T = 15 mm/s, 11,530 m at 150 mm/s and 11,603 m at 1500"
     " mm/s (20 m, deposition stop, 2026-12-18): it grows with V_T; the solid front is set by the"
     " 11 deg friction on the synthetic gorge and the phases barely separate either way",
 )

@@ -47,9 +47,8 @@ def test_deposit_on_screen(low):
 @pytest.mark.xfail(
     strict=True,
     reason="the paper reports a ~2 cm maximum deposit in the deposition area (section 3.2, "
-    "Figure 7); we get 4.6 cm (4.58 cm, drained 0.95 L, cfl 0.3, measured 2026-12-18), "
-    "3.7 cm at cfl 0.15 (2026-12-17), 4.2 / 4.1 cm at phi 26.8 / 27.0 deg (docs/cases.md); "
-    "the code before the velocity-Verlet step gave 1.0 / 4.4 / 3.5 cm at cfl 0.3 / 0.15 / 0.075",
+    "Figure 7); we get 3.5 cm (drained 0.64 L, cfl 0.3, measured 2026-12-18), 3.6 cm at "
+    "cfl 0.15, 3.1 / 2.8 cm at phi 26.8 / 27.0 deg (docs/cases.md)",
 )
 def test_deposit_in_deposition_area(low):
     # 2 +/- 1 cm: the paper's ~2 cm with the same +/- 1 cm reading of a figure as the screen's
@@ -82,10 +81,9 @@ def test_volume_bookkeeping(low, high, no_screen):
         vs0 = f.solid_volume + f.outflow_solid_volume
         assert abs(s["solid_volume_balance"]) <= 1e-10 * vs0
         assert abs(s["water_volume_balance"]) <= 1e-10 * 0.010
-    # drained water: the low-permeability run 0.95 L at cfl 0.3 (docs/cases.md, 2026-12-18),
-    # converging from above with the time step (0.9 / 0.7 L at cfl 0.3 / 0.15, 2026-12-17):
-    # the band 0.6-1.2 L holds that spread; never more than the 10 L released
-    assert 0.6e-3 <= low.summary["drained_water_volume_m3"] <= 1.2e-3
+    # drained water: the low-permeability run 0.64 L at cfl 0.3 and at 0.15 (docs/cases.md,
+    # 2026-12-18; converged in the time step): the band 0.5-0.8 L allows +/- 25 %
+    assert 0.5e-3 <= low.summary["drained_water_volume_m3"] <= 0.8e-3
     # the more permeable soil desaturates faster (paper section 3.2): most of its 10 L drains
     # (8.6 L, docs/cases.md), and at least five times what the low-permeability run drains
     # (V_T and so k are 25 times larger)

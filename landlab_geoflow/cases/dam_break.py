@@ -81,12 +81,15 @@ def seed_dam_break_model(
     manning_n: float = 0.01,
     oedometric_modulus: float = 1e7,
     consolidation: bool = True,
+    flow_options: dict | None = None,
 ):
     """Build the dam break: returns ``(grid, flow, processes)`` at t = 0.
 
     ``model`` is ``"two_layer"`` (with :class:`Dewatering`) or ``"previous"``
     (alpha = 1, porosity unclamped). ``processes`` are run after the flow, in
-    order, with the same time step.
+    order, with the same time step. ``flow_options``: further
+    :class:`~landlab_geoflow.flow.SPHTwoPhaseFlow` keywords (``time_scheme``,
+    ``cfl``, ``partner_coupling``, ...).
     """
     if model not in ("two_layer", "previous"):
         raise ValueError(f"model must be 'two_layer' or 'previous', got {model!r}")
@@ -131,7 +134,8 @@ def seed_dam_break_model(
                 drag_exponent=1,
                 particle_spacing=dx,
                 dimension=1,
-            ),
+            )
+            | dict(flow_options or {}),
             closure=dict(min_porosity=min_porosity) if two_layer else None,
             dewatering=two_layer,
             consolidation=dict(oedometric_modulus=oedometric_modulus) if consolidation else None,

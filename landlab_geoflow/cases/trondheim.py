@@ -110,8 +110,13 @@ def trondheim_flume_model(
     initial_pore_pressure_ratio: float = 1.0,
     min_porosity: float = 0.35,
     screen_permeability: float = 0.1,
+    flow_options: dict | None = None,
 ):
-    """Build the flume: returns ``(grid, flow, processes, screen_component)``."""
+    """Build the flume: returns ``(grid, flow, processes, screen_component)``.
+
+    ``flow_options``: further :class:`~landlab_geoflow.flow.SPHTwoPhaseFlow` keywords
+    (``time_scheme``, ``cfl``, ``partner_coupling``, ...).
+    """
     if permeability not in TERMINAL_VELOCITY:
         raise ValueError(f"permeability must be 'low' or 'high', got {permeability!r}")
     vt = TERMINAL_VELOCITY[permeability] if terminal_velocity is None else terminal_velocity
@@ -143,7 +148,8 @@ def trondheim_flume_model(
                 particle_spacing=cell_size,
                 arrival_depth=ARRIVAL_HEIGHT,
                 max_time_step=0.05,
-            ),
+            )
+            | dict(flow_options or {}),
             closure=dict(min_porosity=min_porosity),
             dewatering=True,
             consolidation=dict(

@@ -14,8 +14,8 @@ the water enters the same solve as a linear damping of the water velocity,
 The other phase's velocity and acceleration at a particle are the particle's own
 values plus the difference of the two phases' Shepard interpolants at its position,
 both with the particle's kernel (smoothing errors cancel, so phases moving together
-see no relative velocity); a co-located partner of the other phase (seeded at the
-same point, within ``_PARTNER_RADIUS`` smoothing lengths) is blended in with weight
+see no relative velocity); a co-located partner of the other phase (the mutually
+nearest particle, within ``_PARTNER_RADIUS`` smoothing lengths) is blended in with weight
 ``phi = (1 - (d / r)^2)^2``, so that partners solve the same local problem.
 
 Examples
@@ -45,6 +45,7 @@ from ..kernels.basal import coulomb_deceleration
 from ..kernels.closure import densities
 from ..kernels.cross_interpolation import other_phase_values
 from ..kernels.interaction import drag_coefficient, interaction_update
+from ..kernels.partners import nearest_partners
 from ..kernels.sph_sums import shepard_weights
 
 __all__ = ["InteractionContext", "Interphase", "drag_permeability"]
@@ -272,31 +273,22 @@ class Interphase:
     def partner_weights(self, d):
         """Co-located solid/water partners and their blending weights at stage ``d``.
 
-        Particles of the two phases seeded at the same lattice point are partners.
-        Returns the current indices ``(i_solid, j_water)`` of the partners still
-        within ``_PARTNER_RADIUS`` mean smoothing lengths of each other and the
-        weight ``phi = (1 - (d / r)^2)^2`` (1 when co-located, 0 at the radius).
+        With ``partner_coupling="nearest"``, a solid and a water particle that are
+        each other's nearest particle of the other phase and closer than
+        ``_PARTNER_RADIUS`` mean smoothing lengths are partners
+        (:func:`landlab_geoflow.kernels.partners.nearest_partners`; distances on the
+        grid plane, in 1-D mode too). Returns their
+        indices ``(i_solid, j_water)`` and the weight ``phi = (1 - (d / r)^2)^2``
+        (1 when co-located, 0 at the radius); none with ``"none"``.
         """
         e = np.zeros(0, dtype=np.int64)
         st, dom = self.state, self.domain
         s, w = st.s, st.w
-        if s.size == 0 or w.size == 0 or st.partner.size == 0:
+        if s.size == 0 or w.size == 0 or self.params.partner_coupling == "none":
             return e, e, np.zeros(0)
-        ell_s, ell_w = d.s.ell, d.w.ell
-        pid = st.partner[st.sid]
-        pos_w = np.full(max(int(st.wid.max()), int(st.partner.max())) + 1, -1, np.int64)
-        pos_w[st.wid] = np.arange(w.size)
-        i = np.flatnonzero(pid >= 0)
-        j = pos_w[pid[i]]
-        i, j = i[j >= 0], j[j >= 0]
-        ddx = s.x[i] - w.x[j]
-        if dom.perx:
-            ddx -= dom.period_x * np.round(ddx / dom.period_x)
-        ddy = dom.ky(s.y[i]) - dom.ky(w.y[j])
-        per_y = dom.kernel_periods[1]
-        if per_y > 0.0:
-            ddy -= per_y * np.round(ddy / per_y)
-        r = self._PARTNER_RADIUS * 0.5 * (ell_s[i] + ell_w[j])
-        q = (ddx * ddx + ddy * ddy) / (r * r)
-        near = q < 1.0
-        return i[near], j[near], (1.0 - q[near]) ** 2
+        # distances on the grid plane, also in 1-D mode (where the kernels ignore y): the
+        # merged rows' particles at one x are distinct, so each finds its own partner
+        return nearest_partners(
+            *d.sw, *d.ws, s.x, s.y, d.s.ell, w.x, w.y, d.w.ell, dom.period_x, dom.period_y,
+            self._PARTNER_RADIUS,
+        )  # fmt: skip

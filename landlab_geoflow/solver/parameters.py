@@ -51,6 +51,7 @@ CHOICES = {
     "pressure_gravity": ("bed_normal", "vertical"),
     "dimension": (1, 2),
     "smoothing_length_law": ("isotropic", "stretched"),
+    "partner_coupling": ("nearest", "none"),
 }
 
 
@@ -142,6 +143,7 @@ class FlowParameters:
     pressure_gravity: str = "bed_normal"
     wall_correction: bool = True
     smoothing_length_law: str = "isotropic"
+    partner_coupling: str = "nearest"
 
     def __post_init__(self):
         conv = {}

@@ -1,8 +1,7 @@
 """Two-phase particle state: the solid and water particle sets and what follows them.
 
 :class:`TwoPhaseState` owns the two :class:`~landlab_geoflow.particles.ParticleSet`
-objects, their persistent ids, the co-located partner of each solid (the water
-particle seeded at the same point), the per-solid excess pore pressures handed
+objects, their persistent ids, the per-solid excess pore pressures handed
 over by PoreConsolidation, the per-id flags of the neighbour lists, the outflow
 tallies and the closure mode in use. Removing particles (open edges, drained
 water) and re-ordering them (spatial sorting) keep all of these aligned.
@@ -16,8 +15,6 @@ Examples
 >>> s = ParticleSet("solid", x=np.array([0.0, 1.0]), **kw)
 >>> w = ParticleSet("water", x=np.array([1.0, 0.0]), **kw)
 >>> st = TwoPhaseState(s, w)
->>> st.partner.tolist()
-[1, 0]
 >>> st.remove("s", np.array([True, False])), st.outflow_solid, st.sid.tolist()
 (True, 1.0, [1])
 """
@@ -29,7 +26,7 @@ import numpy as np
 from ..particles import ParticleSet
 from .parameters import ClosureMode
 
-__all__ = ["ReadOnlyParticles", "TwoPhaseState", "colocated_partners"]
+__all__ = ["ReadOnlyParticles", "TwoPhaseState"]
 
 
 class ReadOnlyParticles:
@@ -64,23 +61,6 @@ class ReadOnlyParticles:
         return self._p.size
 
 
-def colocated_partners(solid, water):
-    """For each solid particle (by seeding index), the water particle seeded at the
-    same point, or -1."""
-    out = np.full(solid.size, -1, dtype=np.int64)
-    if solid.size == 0 or water.size == 0:
-        return out
-    # points as complex numbers: numpy sorts and searches them lexicographically
-    kw = water.x + 1j * water.y
-    order = np.argsort(kw, kind="stable")
-    sorted_w = kw[order]
-    ks = solid.x + 1j * solid.y
-    pos = np.minimum(np.searchsorted(sorted_w, ks), water.size - 1)
-    hit = sorted_w[pos] == ks
-    out[hit] = order[pos[hit]]
-    return out
-
-
 class TwoPhaseState:
     """The particle sets of both phases and the per-particle data that follow them."""
 
@@ -91,7 +71,6 @@ class TwoPhaseState:
         # by particle id: smoothing lengths that grew fast get the wider list bound
         self.wide_s = np.zeros(solid.size, dtype=bool)
         self.wide_w = np.zeros(water.size, dtype=bool)
-        self.partner = colocated_partners(solid, water)
         self.dp_b = np.zeros(solid.size)  # basal excess pore pressure (Pa) per solid
         self.dp_mean = np.zeros(solid.size)  # depth-averaged excess pore pressure (Pa)
         self.outflow_solid = 0.0
