@@ -75,7 +75,8 @@ class InteractionContext:
     ``own_w`` (nw, 4) = (vx, vy, ax, ay), the other phase's values at each particle
     ``w_at_s``, ``s_at_w``, the solids' friction at the water particles ``f_at_w``,
     the other phase's heights ``hw_at``, ``hs_at``, the drag coefficients ``c_s``,
-    ``c_w``, the Shepard ``weights`` and the ``partners`` ``(i, j, phi)``."""
+    ``c_w``, the Shepard ``weights``, the ``partners`` ``(i, j, phi)`` and, per particle
+    of each phase, its partner's index and weight ``partner_index`` (-1, 0 if none)."""
 
     own_s: np.ndarray
     own_w: np.ndarray
