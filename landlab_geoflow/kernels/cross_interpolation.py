@@ -60,20 +60,22 @@ def other_phase_values(
     out = np.zeros((n, qo))
     own_sum = np.zeros((n, q))
     for i in prange(n):
-        for p in range(cross_start[i], cross_start[i + 1]):
-            w = cross_wts[p]
-            if w != 0.0:
-                k = cross_index[p]
-                for c in range(qo):
-                    out[i, c] += w * other_vals[k, c]
-        for p in range(own_start[i], own_start[i + 1]):
-            w = own_wts[p]
-            if w != 0.0:
-                k = own_index[p]
-                for c in range(q):
-                    own_sum[i, c] += w * own_vals[k, c]
+        _row_sum(i, cross_start, cross_index, cross_wts, other_vals, out)
+        _row_sum(i, own_start, own_index, own_wts, own_vals, own_sum)
         _combine(i, out, own_sum, own_vals, other_vals, partner, phi)
     return out
+
+
+@njit(cache=True)
+def _row_sum(i, start, index, wts, vals, out):
+    """``out[i] += sum_p wts[p] vals[index[p]]`` over row i (one code for both
+    interpolants, so that equal values give equal sums)."""
+    for p in range(start[i], start[i + 1]):
+        w = wts[p]
+        if w != 0.0:
+            k = index[p]
+            for c in range(vals.shape[1]):
+                out[i, c] += w * vals[k, c]
 
 
 @njit(cache=True)
