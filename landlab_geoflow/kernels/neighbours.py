@@ -211,47 +211,53 @@ def build_pairs(
         cd_all[off_c[lv] : off_c[lv + 1]] = cd_
         need_all[off_c[lv] : off_c[lv + 1]] = _reach(cm_, min(gcx[lv], gcy[lv]), gnx[lv],
                                                      gny[lv], px > 0.0, py > 0.0, tmax)  # fmt: skip
+    # the sources' coordinates in bin order: the scans read them contiguously
+    bx, by, bl, bd = sx[order_all], sy[order_all], sell[order_all], sdel[order_all]
     counts = np.zeros(nt + 1, dtype=np.int64)
     # one scan per target: rows of up to _ROW_CAP pairs go to a scratch buffer and are
     # copied; only longer rows (thin fronts with long smoothing lengths) are scanned twice
     cap = _ROW_CAP
-    scratch = np.empty(nt * cap, dtype=np.int32)
+    scratch = np.empty(nt * (cap + 1), dtype=np.int32)  # cap slots and a spare per target
     levels = (nlev, gcx, gcy, gnx, gny, off_c, off_s, off_o, cmax_all, cd_all, start_all,
-              order_all, need_all)  # fmt: skip
+              order_all, need_all, bx, by, bl, bd)  # fmt: skip
     for i in prange(nt):
         counts[i + 1] = _scan_levels(i, tx, ty, tell, sx, sy, sell, xmin, ymin, px, py,
-                                     radius_scale, tdel, sdel, smax, levels, scratch, i * cap,
-                                     cap)  # fmt: skip
+                                     radius_scale, tdel, sdel, smax, levels, scratch,
+                                     i * (cap + 1), cap)  # fmt: skip
     for i in range(nt):
         counts[i + 1] += counts[i]
     index = np.empty(counts[nt], dtype=np.int32)
     for i in prange(nt):
         k = counts[i + 1] - counts[i]
+        o = counts[i]
         if k <= cap:
-            o = counts[i]
-            b = i * cap
+            b = i * (cap + 1)
             for q in range(k):
                 index[o + q] = scratch[b + q]
-        else:
+        else:  # a long row: scanned again into a buffer of its own (k slots and a spare)
+            row = np.empty(k + 1, dtype=np.int32)
             _scan_levels(i, tx, ty, tell, sx, sy, sell, xmin, ymin, px, py, radius_scale, tdel,
-                         sdel, smax, levels, index, counts[i], k)  # fmt: skip
+                         sdel, smax, levels, row, 0, k)  # fmt: skip
+            for q in range(k):
+                index[o + q] = row[q]
     return counts, index
 
 
 @njit(cache=True)
 def _scan_levels(i, tx, ty, tell, sx, sy, sell, xmin, ymin, px, py, radius_scale, tdel, sdel,
                  smax, levels, out, offset, cap):  # fmt: skip
-    """Sources of target i on every reach level: up to ``cap`` of them into
-    ``out[offset:]``; returns how many there are."""
+    """Sources of target i on every reach level: the first ``cap`` of them into
+    ``out[offset : offset + cap]`` (slot ``offset + cap`` is a spare that takes
+    the writes beyond them); returns how many there are."""
     (nlev, gcx, gcy, gnx, gny, off_c, off_s, off_o, cmax_all, cd_all, start_all, order_all,
-     need_all) = levels  # fmt: skip
+     need_all, bx, by, bl, bd) = levels  # fmt: skip
     k = 0
     for lv in range(nlev):
         if off_o[lv + 1] > off_o[lv]:
             c0, c1 = off_c[lv], off_c[lv + 1]
             k += _scan(
-                i, tx, ty, tell, sx, sy, sell, xmin, ymin, gcx[lv], gcy[lv], gnx[lv], gny[lv],
-                px, py, radius_scale, tdel, sdel, smax, cmax_all[c0:c1], cd_all[c0:c1],
+                i, tx, ty, tell, bx, by, bl, xmin, ymin, gcx[lv], gcy[lv], gnx[lv], gny[lv],
+                px, py, radius_scale, tdel, bd, smax, cmax_all[c0:c1], cd_all[c0:c1],
                 start_all[off_s[lv] : off_s[lv + 1]], order_all, need_all[c0:c1],
                 min(gcx[lv], gcy[lv]), out, offset + k, cap - k,
             )  # fmt: skip
@@ -289,6 +295,9 @@ def _scan(
     offset,
     cap,
 ):
+    """Sources of target i on one level (``sx, sy, sell, sdel``: the sources'
+    positions, lengths and allowances in bin order) into ``out`` (see
+    :func:`_scan_levels`); returns how many there are."""
     xi, yi, li, di = tx[i], ty[i], tell[i], tdel[i]
     cx, cy = _cell_of(xi, yi, xmin, ymin, cellx, celly, ncx, ncy, px, py)
     perx, pery = px > 0.0, py > 0.0
@@ -309,15 +318,61 @@ def _scan(
             if gx * gx + gy * gy >= bound * bound:
                 continue
             for m in range(start_c[c], start_c[c + 1]):
-                j = order[m]
-                dx = min_image(xi - sx[j], px)
-                dy = min_image(yi - sy[j], py)
-                lim = radius_scale * max(li, sell[j]) + di + sdel[j]
-                if dx * dx + dy * dy < lim * lim:
-                    if k < cap:
-                        out[offset + k] = j
-                    k += 1
+                dx = min_image(xi - sx[m], px)
+                dy = min_image(yi - sy[m], py)
+                lim = radius_scale * max(li, sell[m]) + di + sdel[m]
+                # branch-free: every candidate is written to the next free slot (slot
+                # ``cap`` of ``out`` is spare), and only pairs advance the count
+                out[offset + min(k, cap)] = order[m]
+                k += dx * dx + dy * dy < lim * lim
     return k
+
+
+@njit(cache=True, parallel=True)
+def compact_pairs(start, index, tx, ty, tell, sx, sy, sell, radius_scale, px, py):
+    """The pairs of a list within ``radius_scale * max(l_i, l_j)`` at the given lengths.
+
+    Lists are built for the upper bounds of the smoothing lengths (and with
+    displacement allowances); once the lengths of a stage are known, the pairs
+    beyond both supports add nothing to any kernel sum, and dropping them spares
+    every later pass over the list. Rows keep their order, so sums over the result
+    equal the sums over the full list.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> x, y, ell = np.array([0.0, 1.0, 3.0]), np.zeros(3), np.ones(3)
+    >>> start = np.array([0, 3, 6, 9])
+    >>> index = np.array([0, 1, 2, 0, 1, 2, 0, 1, 2], dtype=np.int32)
+    >>> st, ix = compact_pairs(start, index, x, y, ell, x, y, ell, 2.0, 0.0, 0.0)
+    >>> st.tolist(), ix.tolist()
+    ([0, 2, 4, 5], [0, 1, 0, 1, 2])
+    """
+    n = start.shape[0] - 1
+    keep = np.empty(index.shape[0], dtype=np.bool_)
+    counts = np.zeros(n + 1, dtype=np.int64)
+    for i in prange(n):
+        k = 0
+        for q in range(start[i], start[i + 1]):
+            j = index[q]
+            dx = min_image(tx[i] - sx[j], px)
+            dy = min_image(ty[i] - sy[j], py)
+            lim = radius_scale * max(tell[i], sell[j])
+            ok = dx * dx + dy * dy < lim * lim
+            keep[q] = ok
+            k += ok
+        counts[i + 1] = k
+    for i in range(n):
+        counts[i + 1] += counts[i]
+    out = np.empty(counts[n], dtype=np.int32)
+    for i in prange(n):
+        o, end = counts[i], counts[i + 1]
+        for q in range(start[i], start[i + 1]):
+            if o == end:  # the row is full: no write may reach the next row
+                break
+            out[o] = index[q]
+            o += keep[q]
+    return counts, out
 
 
 @njit(cache=True)

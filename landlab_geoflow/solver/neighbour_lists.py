@@ -1,9 +1,9 @@
 """Neighbour (pair) lists of a step and the smoothing-length bounds they assume.
 
 Each evaluation of the forces needs four pair lists: solid-solid, water-water,
-water particles near each solid (``sw``) and its transpose (``ws``). A pair
-``(i, j)`` is listed where ``r_ij < 2 max(l_i, l_j) + d_i + d_j``; the lists are
-built for the upper bound ``l_hi`` of each particle's next smoothing length, so
+water particles near each solid (``sw``) and its transpose (``ws``). The build
+lists a pair ``(i, j)`` of the first three where ``r_ij < 2 max(l_i, l_j) + d_i +
+d_j``, for the upper bound ``l_hi`` of each particle's next smoothing length, so
 the height iteration may move ``l`` within ``[l_lo, l_hi]`` without a rebuild:
 
 * ``l_hi = min(l_prev * skin, l_cap)`` with ``skin = _ELL_SKIN`` (1.1), or
@@ -12,7 +12,10 @@ the height iteration may move ``l`` within ``[l_lo, l_hi]`` without a rebuild:
 
 ``d`` are displacement allowances: zero for velocity Verlet (fresh lists at every
 evaluation), ``_MOVE_SAFETY |v| dt_bound + _MOVE_FLOOR l_0`` for the Runge-Kutta
-schemes, whose stages reuse the step's lists. The search itself is the cell-list
+schemes, whose stages reuse the step's lists. Once a stage's lengths are known,
+:meth:`NeighbourLists.compact` keeps the pairs within ``2 max(l_i, l_j)`` (the
+supports; about four in five of those built) and transposes ``sw`` into ``ws``:
+every later pass of the stage runs over these. The search itself is the cell-list
 kernel :func:`landlab_geoflow.kernels.neighbours.build_pairs`.
 
 Examples
@@ -44,7 +47,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..kernels.neighbours import build_pairs, transpose_pairs
+from ..kernels.neighbours import build_pairs, compact_pairs, transpose_pairs
 
 __all__ = ["NeighbourLists", "StepLists"]
 
@@ -53,16 +56,16 @@ __all__ = ["NeighbourLists", "StepLists"]
 class StepLists:
     """The pair lists of a step and what they were built for.
 
-    ``ss``, ``ww``, ``sw``, ``ws``: ``(start, index)`` pair lists (None for an empty
-    phase); ``los``/``his``, ``low``/``hiw``: smoothing-length bounds of the solids and
-    the water; ``ds``, ``dw``: displacement allowances; ``xs``, ``ys``, ``xw``, ``yw``:
-    positions at the build; ``ell0``: lengths at the build; ``skins``: growth factors.
+    ``ss``, ``ww``, ``sw``: ``(start, index)`` pair lists, solid-solid, water-water and
+    water near each solid (None for an empty phase); ``los``/``his``, ``low``/``hiw``:
+    smoothing-length bounds of the solids and the water; ``ds``, ``dw``: displacement
+    allowances; ``xs``, ``ys``, ``xw``, ``yw``: positions at the build; ``ell0``:
+    lengths at the build; ``skins``: growth factors.
     """
 
     ss: tuple | None
     ww: tuple | None
     sw: tuple | None
-    ws: tuple | None
     los: np.ndarray
     his: np.ndarray
     low: np.ndarray
@@ -200,14 +203,29 @@ class NeighbourLists:
             dw = self._MOVE_SAFETY * dt * np.hypot(vel[2], vel[3]) + floor
         ss = self.pairs(xs, kys, his, xs, kys, his, 2.0, ds, ds) if s.size else None
         ww = self.pairs(xw, kyw, hiw, xw, kyw, hiw, 2.0, dw, dw) if w.size else None
-        sw = ws = None
-        if s.size and w.size:
-            sw = self.pairs(xs, kys, his, xw, kyw, hiw, 2.0, ds, dw)
-            with self.timings.tick("neighbours"):
-                ws = transpose_pairs(sw[0], sw[1], w.size)
-        return StepLists(ss=ss, ww=ww, sw=sw, ws=ws, los=los, his=his, low=low, hiw=hiw,
+        sw = self.pairs(xs, kys, his, xw, kyw, hiw, 2.0, ds, dw) if s.size and w.size else None
+        return StepLists(ss=ss, ww=ww, sw=sw, los=los, his=his, low=low, hiw=hiw,
                          ds=ds, dw=dw, xs=xs.copy(), ys=kys.copy(), xw=xw.copy(),
                          yw=kyw.copy(), ell0=(ells0, ellw0), skins=skins)  # fmt: skip
+
+    def compact(self, lists: StepLists, xs, kys, ells, xw, kyw, ellw):
+        """``(ss, ww, sw, ws)``: the pairs of ``lists`` within ``2 max(l_i, l_j)`` at the
+        stage's positions and lengths, and ``ws`` the transpose of ``sw``.
+
+        The lists are built for the lengths' upper bounds (and, for the Runge-Kutta
+        schemes, with displacement allowances); the kernel sums of a stage need only
+        the pairs within its supports, about four in five of the built ones.
+        """
+        per = self.domain.kernel_periods
+        out = []
+        with self.timings.tick("neighbours"):
+            for pl, t, s in ((lists.ss, (xs, kys, ells), (xs, kys, ells)),
+                             (lists.ww, (xw, kyw, ellw), (xw, kyw, ellw)),
+                             (lists.sw, (xs, kys, ells), (xw, kyw, ellw))):  # fmt: skip
+                out.append(None if pl is None else compact_pairs(*pl, *t, *s, 2.0, *per[:2]))
+            sw = out[2]
+            ws = None if sw is None else transpose_pairs(sw[0], sw[1], xw.size)
+        return out[0], out[1], sw, ws
 
     def valid(self, lists: StepLists, xs, kys, xw, kyw) -> bool:
         """Every particle within its displacement allowance of where the lists were built."""

@@ -195,7 +195,7 @@ class StageEvaluator:
             lists = None
         if lists is None:
             lists = nl.build(xs, kys, ells0, xw, kyw, ellw0, vel, hts)
-        ss, ww, sw, ws = lists.ss, lists.ww, lists.sw, lists.ws
+        ss, ww = lists.ss, lists.ww
         los, his, low, hiw = lists.los, lists.his, lists.low, lists.hiw
         gam_s, gam_w = np.ones(s.size), np.ones(w.size)
         wall_s = wall_w = None
@@ -235,8 +235,13 @@ class StageEvaluator:
                 skins = (np.where(grow_s, mx, lists.skins[0]),
                          np.where(grow_w, mx, lists.skins[1]))  # fmt: skip
                 lists = nl.build(xs, kys, lists.ell0[0], xw, kyw, lists.ell0[1], vel, hts, skins)
-                ss, ww, sw, ws = lists.ss, lists.ww, lists.sw, lists.ws
+                ss, ww = lists.ss, lists.ww
                 los, his, low, hiw = lists.los, lists.his, lists.low, lists.hiw
+        if reuse is not None:  # same positions and lengths: the same pairs
+            ss, ww, sw, ws = (reuse.s.pairs if s.size else None,
+                              reuse.w.pairs if w.size else None, reuse.sw, reuse.ws)  # fmt: skip
+        else:  # the pairs within the supports at this stage's lengths
+            ss, ww, sw, ws = self.lists.compact(lists, xs, kys, ells, xw, kyw, ellw)
         if reuse is not None:  # same positions and lengths: the same cross heights
             hw_at_s = reuse.s.hcross if s.size else e
             hs_at_w = reuse.w.hcross if w.size else e
