@@ -23,7 +23,7 @@ FULL = {
     "run.output_times": ["0 s", "25 s", "500 s", "1000 s", "1500 s", "1800 s"],
 }
 # How far the runout moves when only the time-step sequence changes: cfl 0.28 / 0.30 / 0.32 gave
-# 11,411 / 11,422 / 11,455 m at V_T = 15 mm/s and 11,505 / 11,509 / 11,484 m at 150 mm/s (20 m
+# 11,411 / 11,411 / 11,455 m at V_T = 15 mm/s and 11,505 / 11,509 / 11,484 m at 150 mm/s (20 m
 # particles, deposition stop, 2026-12-18): a change within this margin is not a trend.
 RUNOUT_NOISE_M = 120.0
 
@@ -110,7 +110,7 @@ def test_full_run_water_front_leads_and_front_is_water(full_run):
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="measured: runout 11,422 m at V_T = 15 mm/s, 11,509 m at 150 mm/s and 11,603 m at 1500"
+    reason="measured: runout 11,411 m at V_T = 15 mm/s, 11,509 m at 150 mm/s and 11,603 m at 1500"
     " mm/s (20 m, deposition stop, 2026-12-18): it grows with V_T; the solid front is set by the"
     " 11 deg friction on the synthetic gorge and the phases barely separate either way",
 )
