@@ -1,10 +1,11 @@
-"""Figures: hillshade, run maps, gauge series, deposit maps and dam-break profiles.
+"""Figures: hillshade, run maps, gauge series, deposit maps, dam-break profiles, fronts.
 
 Every plotting helper of the package: :func:`hillshade` (terrain shading, used
 by the run folder's map and the synthetic DEMs' previews), :func:`write_map`
 (``map.png`` of a run folder), :func:`plot_gauges` and :func:`plot_deposit`
-(the Trondheim flume's Figures 8 and 7) and :func:`plot_profiles` (the dam
-break's Figure 5). Matplotlib is imported on first use, with the ``Agg``
+(the Trondheim flume's Figures 8 and 7), :func:`plot_profiles` (the dam
+break's Figure 5) and :func:`plot_fronts` (the fronts against the exact dam
+breaks). Matplotlib is imported on first use, with the ``Agg``
 backend; every PNG is written atomically.
 
 Examples
@@ -25,7 +26,7 @@ from landlab import NodeStatus
 
 from .terrain_io import atomic_path
 
-__all__ = ["hillshade", "plot_deposit", "plot_gauges", "plot_profiles", "write_map"]
+__all__ = ["hillshade", "plot_deposit", "plot_fronts", "plot_gauges", "plot_profiles", "write_map"]
 
 
 def _pyplot(force=True):
@@ -217,5 +218,51 @@ def plot_profiles(profiles: dict, path, xlim=(-120.0, 25.0), wet_depth=0.01) -> 
     fig.tight_layout()
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=120, format="png")
+    plt.close(fig)
+    return Path(path)
+
+
+def plot_fronts(runs: dict, levels, h0: float, path) -> Path:
+    """Computed against exact depth profiles of the front cases, fronts marked.
+
+    Parameters
+    ----------
+    runs : dict
+        ``(case, law)`` -> a record of :func:`landlab_geoflow.cases.fronts.ritter_strip`
+        (``profile`` = (x, h, h_exact) and ``{level: (computed, exact)}`` fronts).
+    levels : sequence of float
+        Front levels as fractions of ``h0``.
+    h0 : float
+        Initial depth (m).
+    path : path-like
+        The PNG to write.
+    """
+    plt = _pyplot()
+    cases = list(dict.fromkeys(c for c, _ in runs))
+    fig, axes = plt.subplots(1, len(cases), figsize=(6.0 * len(cases), 3.6), squeeze=False)
+    colours = {"isotropic": "tab:red", "stretched": "tab:blue"}
+    for ax, case in zip(axes[0], cases, strict=True):
+        exact_drawn = False
+        for (c, law), r in runs.items():
+            if c != case:
+                continue
+            x, h, he = r["profile"]
+            if not exact_drawn:
+                ax.plot(x, he, "k-", lw=1.6, label="exact")
+                for f in levels:
+                    ax.axvline(r[f][1], color="k", lw=0.6, ls=":")
+                exact_drawn = True
+            ax.plot(x, h, "-", lw=1.0, c=colours.get(law, "tab:green"), label=f"SPH, {law}")
+            for f in levels:
+                ax.plot(r[f][0], f * h0, "o", ms=4, c=colours.get(law, "tab:green"))
+        ax.set_title(f"{case}: fronts at {', '.join(f'{f:.0%}' for f in levels)} of h0 "
+                     "(dots; exact dotted)", fontsize=9)  # fmt: skip
+        ax.set_xlabel("x along the flow (m)")
+        ax.set_ylabel("depth (m)")
+        ax.set_ylim(0, 1.05 * h0)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    with atomic_path(Path(path)) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
     plt.close(fig)
     return Path(path)

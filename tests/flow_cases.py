@@ -6,9 +6,12 @@ import numpy as np
 from landlab import RasterModelGrid
 from scipy.optimize import brentq
 
+from landlab_geoflow.cases import fronts
+from landlab_geoflow.cases.fronts import ritter_exact
 from landlab_geoflow.flow import SPHTwoPhaseFlow
 
 G = 9.81
+__all__ = ["G", "ritter_exact"]  # re-exported for the tests
 
 
 def periodic_layer(hs, hw, n=8, dx=1.0, **kw):
@@ -36,14 +39,6 @@ def ritter_strip(dx, two_phase=False, **kw):
         hw[block] = 1.0
     kw.setdefault("basal_friction_angle", 0.0)
     return grid, SPHTwoPhaseFlow(grid, dimension=1, **kw)
-
-
-def ritter_exact(x, t, h0=1.0):
-    c0 = math.sqrt(G * h0)
-    xi = np.asarray(x) / t
-    h = np.where(xi < -c0, h0, np.where(xi <= 2 * c0, (2 * c0 - xi) ** 2 / (9 * G), 0.0))
-    u = np.where(xi < -c0, 0.0, np.where(xi <= 2 * c0, 2.0 / 3.0 * (c0 + xi), 0.0))
-    return h, u
 
 
 def stoker_state(hl, hr):
@@ -88,17 +83,8 @@ def mangeney_strip(dx, theta=22.0, delta=21.0, **kw):
 
 
 def mangeney_exact(x, t, theta=22.0, delta=21.0, h0=1.0):
-    th, de = math.radians(theta), math.radians(delta)
-    m0 = G * math.cos(th) * (math.tan(th) - math.tan(de))
-    c0 = math.sqrt(G * math.cos(th) * h0)
-    x = np.asarray(x, dtype=float)
-    back = (0.5 * m0 * t - c0) * t
-    front = (0.5 * m0 * t + 2 * c0) * t
-    fan = (x > back) & (x <= front)
-    h = np.where(x <= back, h0, 0.0)
-    u = np.where(x <= back, m0 * t, 0.0)
-    h = np.where(fan, (2 * c0 - x / t + 0.5 * m0 * t) ** 2 / (9 * G * math.cos(th)), h)
-    u = np.where(fan, 2.0 / 3.0 * (c0 + x / t + m0 * t), u)
+    """Mangeney's incline dam break: ``(h, u, front)`` (the package's solution)."""
+    h, u, _, front = fronts.mangeney_exact(x, t, theta, delta, h0, G)
     return h, u, front
 
 
