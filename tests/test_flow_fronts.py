@@ -94,6 +94,26 @@ def test_ritter_2d_fronts_converge_with_the_stretched_law(capsys):
         _check(o, 0.04, dam=4 * H0 / 9)
 
 
+@pytest.mark.slow
+def test_mangeney_2d_fronts_converge_with_the_stretched_law(capsys):
+    """Particles at h0 / 4, h0 / 8, h0 / 16 on strips 32, 20 and 24 m wide (more than four of
+    the tips' largest smoothing lengths, up to 5 m); measured values in docs/flow.md, Fronts."""
+    runs = ((0.5, 32.0), (0.25, 20.0), (0.125, 24.0))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)  # every strip wide enough
+        outs = [mangeney_strip("stretched", dp=dp, width=w) for dp, w in runs]
+    with capsys.disabled():
+        for (dp, _), o in zip(runs, outs, strict=True):
+            fronts = ", ".join(f"{f:.0%} {o[f][0]:.2f} ({o[f][1]:.2f})" for f in (0.01, 0.05, 0.1))
+            print(f"\nMangeney 2-D dp {dp}: {fronts} m; L1 {o['L1']:.4f}")
+    l1 = [o["L1"] for o in outs]
+    assert l1[0] > l1[1] > l1[2], l1
+    err5 = [abs(o[0.05][0] - o[0.05][1]) for o in outs]
+    assert err5[2] < err5[0], err5
+    for o in outs:
+        _check(o, 0.06)
+
+
 def test_a_strip_narrower_than_four_smoothing_lengths_is_warned_about():
     """On a looped axis shorter than 4 l the nearest-image sums miss neighbours: a uniform
     2 m layer on a 0.75 m strip (l = 0.35 m) reads low; on an 8 m strip it reads 2 m."""
