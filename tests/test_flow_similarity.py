@@ -29,3 +29,25 @@ def test_v3_similarity_solution_2d():
         inner = he > 0.1 * he.max()
         assert np.sum(np.abs(h - he)[inner]) / np.sum(he[inner]) <= 0.08
         assert flow.solid_volume == pytest.approx(v0, rel=1e-13)
+
+
+@pytest.mark.parametrize("law", ["isotropic", "stretched"])
+def test_similarity_fronts_with_either_law(law):
+    """The cap's 5 %-depth fronts (of the initial 4 m) down and across the slope at 10 s, on
+    the centre lines, within 1 % of the exact ones (measured 2026-12-18 at particles of 4 / 2 /
+    1 / 0.5 m, either law: within 0.25 %, docs/flow.md, Fronts)."""
+    from landlab_geoflow.cases.fronts import front_position
+
+    t = 10.0
+    gg, ff, _ = similarity_solution([t])
+    _, flow = similarity_plane(dx=2.0, smoothing_length_law=law)
+    flow.run_one_step(t)
+    x = np.arange(-150.0, 300.0, 0.05)
+    he = similarity_height(x, np.zeros(x.size), t, gg[0], ff[0])
+    xm = float(x[np.argmax(he)])
+    y = np.arange(0.0, 150.0, 0.05)
+    for px, py, along in ((x, np.zeros(x.size), x), (np.full(y.size, xm), y, y)):
+        h = flow.sample(px, py, "solid")[0]
+        h_exact = similarity_height(px, py, t, gg[0], ff[0])
+        f, fe = front_position(along, h, 0.2), front_position(along, h_exact, 0.2)
+        assert abs(f - fe) <= 0.01 * fe, (f, fe)
