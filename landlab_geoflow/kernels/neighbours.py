@@ -1,12 +1,17 @@
 """Neighbour search with cell lists (linear in the number of particles), numba.
 
-Particles are binned into square cells of side at least the search radius; a
-pair list in compressed-row form (``start``, ``index``) is then built in two
-parallel passes (count, fill). Each row lists, in a fixed order, every particle
-``j`` of the *source* set within ``radius_scale * max(ell_i, ell_j) + d_i + d_j``
-of target particle ``i`` (the cubic spline's support, plus per-particle
-displacement allowances ``d`` that keep the list valid while particles move), so
-results never depend on the number of threads.
+Sources are binned into cells, on reach levels so that a few long smoothing
+lengths do not make every target scan many rings (:func:`build_pairs`); a pair
+list in compressed-row form (``start``, ``index``) is then built by one parallel
+scan per target into a scratch buffer (branch-free: every candidate is written,
+only pairs advance the count), rows longer than the buffer's ``_ROW_CAP`` being
+scanned again. Each row lists, in a fixed order, every particle ``j`` of the
+*source* set within ``radius_scale * max(ell_i, ell_j) + d_i + d_j`` of target
+particle ``i`` (the cubic spline's support, plus per-particle displacement
+allowances ``d`` that keep the list valid while particles move), so results never
+depend on the number of threads. :func:`compact_pairs` keeps the pairs within the
+supports at a stage's lengths; :func:`transpose_pairs` turns target rows into
+source rows.
 
 Periodic (looped) directions use the minimum-image convention: a domain length
 ``period_x > 0`` wraps x; 0 means not periodic.
