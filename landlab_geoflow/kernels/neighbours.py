@@ -226,9 +226,8 @@ def build_pairs(
     levels = (nlev, gcx, gcy, gnx, gny, off_c, off_s, off_o, cmax_all, cd_all, start_all,
               order_all, need_all, bx, by, bl, bd)  # fmt: skip
     for i in prange(nt):
-        counts[i + 1] = _scan_levels(i, tx, ty, tell, sx, sy, sell, xmin, ymin, px, py,
-                                     radius_scale, tdel, sdel, smax, levels, scratch,
-                                     i * (cap + 1), cap)  # fmt: skip
+        counts[i + 1] = _scan_levels(i, tx, ty, tell, xmin, ymin, px, py, radius_scale, tdel,
+                                     smax, levels, scratch, i * (cap + 1), cap)  # fmt: skip
     for i in range(nt):
         counts[i + 1] += counts[i]
     index = np.empty(counts[nt], dtype=np.int32)
@@ -241,16 +240,16 @@ def build_pairs(
                 index[o + q] = scratch[b + q]
         else:  # a long row: scanned again into a buffer of its own (k slots and a spare)
             row = np.empty(k + 1, dtype=np.int32)
-            _scan_levels(i, tx, ty, tell, sx, sy, sell, xmin, ymin, px, py, radius_scale, tdel,
-                         sdel, smax, levels, row, 0, k)  # fmt: skip
+            _scan_levels(i, tx, ty, tell, xmin, ymin, px, py, radius_scale, tdel, smax, levels,
+                         row, 0, k)  # fmt: skip
             for q in range(k):
                 index[o + q] = row[q]
     return counts, index
 
 
 @njit(cache=True)
-def _scan_levels(i, tx, ty, tell, sx, sy, sell, xmin, ymin, px, py, radius_scale, tdel, sdel,
-                 smax, levels, out, offset, cap):  # fmt: skip
+def _scan_levels(i, tx, ty, tell, xmin, ymin, px, py, radius_scale, tdel, smax, levels, out,
+                 offset, cap):  # fmt: skip
     """Sources of target i on every reach level: the first ``cap`` of them into
     ``out[offset : offset + cap]`` (slot ``offset + cap`` is a spare that takes
     the writes beyond them); returns how many there are."""

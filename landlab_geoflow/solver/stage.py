@@ -237,26 +237,23 @@ class StageEvaluator:
                 lists = nl.build(xs, kys, lists.ell0[0], xw, kyw, lists.ell0[1], vel, hts, skins)
                 ss, ww = lists.ss, lists.ww
                 los, his, low, hiw = lists.los, lists.his, lists.low, lists.hiw
-        if reuse is not None:  # same positions and lengths: the same pairs
+        if reuse is not None:  # same positions and lengths: the same pairs and cross heights
             ss, ww, sw, ws = (reuse.s.pairs if s.size else None,
                               reuse.w.pairs if w.size else None, reuse.sw, reuse.ws)  # fmt: skip
-        else:  # the pairs within the supports at this stage's lengths
-            ss, ww, sw, ws = self.lists.compact(lists, xs, kys, ells, xw, kyw, ellw)
-        if reuse is not None:  # same positions and lengths: the same cross heights
             hw_at_s = reuse.s.hcross if s.size else e
             hs_at_w = reuse.w.hcross if w.size else e
-        elif s.size and w.size:
-            with self.timings.tick("summation"):
-                hw_at_s = cross_height(
-                    sw[0], sw[1], xs, kys, ells, xw, kyw, dom.sph_mass(w), ellw, *per
-                )
-                hs_at_w = cross_height(
-                    ws[0], ws[1], xw, kyw, ellw, xs, kys, dom.sph_mass(s), ells, *per
-                )
-        else:
-            hw_at_s = np.zeros(s.size)
-            hs_at_w = np.zeros(w.size)
-        if reuse is None:  # kernel truncation at walls: over the open part of the support
+        else:  # the pairs within the supports at this stage's lengths
+            ss, ww, sw, ws = self.lists.compact(lists, xs, kys, ells, xw, kyw, ellw)
+            hw_at_s, hs_at_w = np.zeros(s.size), np.zeros(w.size)
+            if s.size and w.size:
+                with self.timings.tick("summation"):
+                    hw_at_s = cross_height(
+                        sw[0], sw[1], xs, kys, ells, xw, kyw, dom.sph_mass(w), ellw, *per
+                    )
+                    hs_at_w = cross_height(
+                        ws[0], ws[1], xw, kyw, ellw, xs, kys, dom.sph_mass(s), ells, *per
+                    )
+            # kernel truncation at walls: over the open part of the support
             hw_at_s, hs_at_w = hw_at_s / gam_s, hs_at_w / gam_w
         mode = st.closure
         tl, nmin, sr = mode.two_layer, mode.min_porosity, mode.upper_layer_saturation
