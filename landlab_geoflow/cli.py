@@ -27,9 +27,17 @@ import sys
 import tomllib
 from pathlib import Path
 
-__all__ = ["main", "build_parser", "EXIT_OK", "EXIT_INTERNAL", "EXIT_INPUT", "EXIT_INTERRUPTED"]
+__all__ = [
+    "main",
+    "build_parser",
+    "EXIT_OK",
+    "EXIT_INTERNAL",
+    "EXIT_INPUT",
+    "EXIT_FAILED",
+    "EXIT_INTERRUPTED",
+]
 
-EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
+EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_FAILED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 
 
 class InputError(Exception):
@@ -76,6 +84,12 @@ def build_parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", parents=[common], help="run a config or a built-in case")
     source(run)
     run.add_argument("--out", type=Path, help="run folder (default: runs/NAME)")
+    run.add_argument(
+        "--resume",
+        type=Path,
+        metavar="DIR",
+        help="go on from the last checkpoint in run folder DIR ([run] checkpoint_interval)",
+    )
     run.add_argument("--overwrite", action="store_true", help="replace an existing run folder")
     run.add_argument(
         "--progress",
@@ -150,14 +164,24 @@ def _cmd_validate(args) -> int:
 
 
 def _cmd_run(args, argv) -> int:
-    from .model_setup import prepare_inputs, run_config
-    from .run_folder import check_out_dir, summary_text, write_run_folder
+    from .model_setup import prepare_inputs, resume_run, run_config
+    from .run_folder import check_out_dir, prepare_checkpoint_folder
     from .threads import check_threads
 
     try:
         threads = check_threads(args.threads)
     except ValueError as e:
         raise InputError(f"--threads: {e}") from None
+    progress = {"auto": None, "on": True, "off": False}[args.progress]
+    cmd = ["geoflow", *argv]
+    if args.resume is not None:
+        given = [f for f, v in (("CONFIG", args.config), ("--case", args.case),
+                                ("--set", args.set), ("--out", args.out)) if v]  # fmt: skip
+        if given or args.overwrite:
+            raise InputError(f"--resume: goes on with the checkpointed run's own config and "
+                             f"folder; drop {', '.join(given) or '--overwrite'}")  # fmt: skip
+        return _finish_run(lambda: resume_run(args.resume, progress, threads),
+                           args.resume, cmd, resumed=True)  # fmt: skip
     cfg = _load(args)
     out = args.out if args.out is not None else Path("runs") / cfg.name
     try:
@@ -165,12 +189,45 @@ def _cmd_run(args, argv) -> int:
     except FileExistsError as e:
         raise InputError(f"--out: {e}") from None
     inputs = prepare_inputs(cfg)
-    progress = {"auto": None, "on": True, "off": False}[args.progress]
-    result = run_config(cfg, inputs, progress=progress, threads=threads)
+    checkpoints = None
+    if cfg["run"]["checkpoint_interval"] is not None:
+        checkpoints = prepare_checkpoint_folder(out)
+    return _finish_run(
+        lambda: run_config(
+            cfg, inputs, progress=progress, threads=threads, checkpoint_dir=checkpoints
+        ),  # fmt: skip
+        out,
+        cmd,
+        overwrite=args.overwrite,
+    )
+
+
+def _finish_run(go, out, cmd, overwrite=False, resumed=False) -> int:
+    """Run ``go()`` and write its run folder (or the failed run's record: exit 3)."""
+    from .checkpoint import CheckpointError, running_record
+    from .failures import FlowFailure
+    from .run_folder import summary_text, write_failed_run_folder, write_run_folder
+
     try:
-        folder = write_run_folder(
-            out, result, cfg, inputs.georef, command=["geoflow", *argv], overwrite=args.overwrite
-        )
+        result = go()
+    except CheckpointError as e:
+        raise InputError(f"--resume: {e}") from None
+    except KeyboardInterrupt:
+        if running_record(out) is None:
+            raise
+        print(f"geoflow: interrupted; go on with: geoflow run --resume {out}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except FlowFailure as e:  # a blow-up: the record of the failed run, exit 3
+        ctx = getattr(e, "context", None)
+        folder = write_failed_run_folder(out, e, ctx.cfg, ctx.inputs.georef, ctx.inputs.files,
+                                         command=cmd, overwrite=overwrite)  # fmt: skip
+        print(f"geoflow: run failed: {e}; record in {folder / 'run.json'}", file=sys.stderr)
+        return EXIT_FAILED
+    inputs = result.components["inputs"]
+    cfg = result.components["config"]
+    try:
+        folder = write_run_folder(out, result, cfg, inputs.georef, command=cmd,
+                                  overwrite=overwrite)  # fmt: skip
     except FileExistsError as e:
         raise InputError(f"--out: {e}") from None
     print(summary_text(result.summary, folder))

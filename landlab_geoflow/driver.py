@@ -8,6 +8,11 @@ when ``kinetic_energy_fraction`` is given, once the kinetic energy of both
 phases has stayed below that fraction of its running peak for
 ``quiet_duration`` seconds (deposition).
 
+After every step the volumes must balance (released = in the domain + outflow +
+the ``drained_water_volume`` of the processes, to round-off): a run that loses or
+makes volume, or whose particles blow up, stops at once with a
+:class:`~landlab_geoflow.failures.FlowFailure` that names the step.
+
 Examples
 --------
 >>> import numpy as np
@@ -30,10 +35,12 @@ import time as _time
 import numpy as np
 import xarray as xr
 
+from .failures import FlowFailure, check_balance
 from .results import RunRecord
 from .terrain_io import node_fields_to_dataset
 
 __all__ = [
+    "CoupledLoop",
     "DEFAULT_SNAPSHOT_FIELDS",
     "RunRecord",
     "kinetic_energy",
@@ -70,6 +77,32 @@ def moving_particles(flow, threshold: float = 1e-3) -> int:
         if p.size:
             n += int(np.count_nonzero(p.vx**2 + p.vy**2 > threshold**2))
     return n
+
+
+class _VolumeBalance:
+    """Released volumes of both phases at the start of a run, and the check that
+    what is in the domain and what left it still add up to them."""
+
+    def __init__(self, flow, processes):
+        self.flow = flow
+        self.drains = [c for c in processes if hasattr(c, "drained_water_volume")]
+        self.released = self._totals()
+
+    def _totals(self):
+        f = self.flow
+        drained = sum(float(c.drained_water_volume) for c in self.drains)
+        return (f.solid_volume, f.outflow_solid_volume, f.water_volume,
+                f.outflow_water_volume + drained)  # fmt: skip
+
+    def check(self, t):
+        s0, out_s0, w0, out_w0 = self.released
+        s, out_s, w, out_w = self._totals()
+        try:
+            check_balance("solid", s0 + out_s0, s, out_s)
+            check_balance("water", w0 + out_w0, w, out_w)
+        except FlowFailure as e:
+            e.time = t
+            raise
 
 
 class _Progress:
@@ -140,80 +173,142 @@ def run_coupled(
     on_step : callable or None
         ``on_step(t)`` after every step (gauges, custom records).
     """
-    end_time = float(end_time)
-    if not (end_time >= 0.0 and math.isfinite(end_time)):
-        raise ValueError(f"end_time must be finite and >= 0, got {end_time}")
-    outs = sorted({float(t) for t in output_times})
-    if outs and (outs[0] < 0.0 or outs[-1] > end_time + 1e-12):
-        raise ValueError("output_times must lie in [0, end_time]")
-    if kinetic_energy_fraction is not None and not (0.0 < kinetic_energy_fraction < 1.0):
-        raise ValueError("kinetic_energy_fraction must be in (0, 1)")
-    grid = flow.grid
-    names = [n for n in snapshot_fields if n in grid.at_node]
-    snaps = []
+    loop = CoupledLoop(flow, processes, end_time=end_time, output_times=output_times,
+                       kinetic_energy_fraction=kinetic_energy_fraction,
+                       quiet_duration=quiet_duration, snapshot_fields=snapshot_fields,
+                       georef=georef, on_step=on_step)  # fmt: skip
+    return loop.run(progress=progress)
 
-    def snapshot(t):
-        snaps.append(node_fields_to_dataset(grid, names, georef=georef, time=t))
 
-    t0 = flow.elapsed_time
-    t = t0
-    hist_t, hist_e, hist_m = [t], [kinetic_energy(flow)], [moving_particles(flow)]
-    peak, quiet_since = hist_e[0], None
-    pending = [o for o in outs]
-    while pending and pending[0] <= t + 1e-12:
-        snapshot(pending.pop(0))
-    steps, ps0 = 0, flow.particle_steps
-    reason = "end_time"
-    bar = _Progress(end_time - t0, progress)
-    wall0 = _time.perf_counter()
-    try:
-        while t < end_time - 1e-12:
-            dt = flow.calc_time_step()
-            target = pending[0] if pending else end_time
-            dt = min(dt, target - t, end_time - t)
-            flow.run_one_step(dt)
-            for c in processes:
-                c.run_one_step(dt)
-            t = t + dt if t + dt < target - 1e-12 else target
-            steps += 1
-            e, m = kinetic_energy(flow), moving_particles(flow)
-            hist_t.append(t)
-            hist_e.append(e)
-            hist_m.append(m)
-            if on_step is not None:
-                on_step(t)
-            while pending and pending[0] <= t + 1e-12:
-                snapshot(pending.pop(0))
-            bar.update(t - t0, m)
-            if kinetic_energy_fraction is not None:
-                peak = max(peak, e)
-                if peak > 0.0 and e < kinetic_energy_fraction * peak and e < peak:
-                    quiet_since = t if quiet_since is None else quiet_since
-                    if t - quiet_since >= quiet_duration:
-                        reason = "deposition"
-                        break
-                else:
-                    quiet_since = None
-    finally:
-        bar.close()
-    wall = _time.perf_counter() - wall0
-    if reason == "deposition" and (not snaps or float(snaps[-1].time[0]) < t):
-        snapshot(t)
-    ds = (
-        xr.concat(snaps, dim="time", data_vars="minimal", coords="minimal", compat="override")
-        if snaps
-        else xr.Dataset()
-    )
-    return RunRecord(
-        snapshots=ds,
-        end_time=t,
-        stop_reason=reason,
-        steps=steps,
-        wall_time=wall,
-        particle_steps=flow.particle_steps - ps0,
-        history=dict(
-            time=np.asarray(hist_t),
-            kinetic_energy=np.asarray(hist_e),
-            moving_particles=np.asarray(hist_m, dtype=np.int64),
-        ),  # fmt: skip
-    )
+class CoupledLoop:
+    """The loop of :func:`run_coupled` as an object whose whole state pickles.
+
+    :meth:`run` may stop after a step (``checkpoint``) and go on later, in this
+    process or, unpickled, in another: the steps taken are the same as without the
+    stop, so the results are bit-identical (the checkpoints of ``geoflow run``).
+    """
+
+    def __init__(self, flow, processes=(), *, end_time, output_times=(),
+                 kinetic_energy_fraction=None, quiet_duration=10.0,
+                 snapshot_fields=DEFAULT_SNAPSHOT_FIELDS, georef=None, on_step=None):  # fmt: skip
+        end_time = float(end_time)
+        if not (end_time >= 0.0 and math.isfinite(end_time)):
+            raise ValueError(f"end_time must be finite and >= 0, got {end_time}")
+        outs = sorted({float(t) for t in output_times})
+        if outs and (outs[0] < 0.0 or outs[-1] > end_time + 1e-12):
+            raise ValueError("output_times must lie in [0, end_time]")
+        if kinetic_energy_fraction is not None and not (0.0 < kinetic_energy_fraction < 1.0):
+            raise ValueError("kinetic_energy_fraction must be in (0, 1)")
+        self.flow, self.processes = flow, list(processes)
+        self.end_time, self.quiet_duration = end_time, quiet_duration
+        self.kinetic_energy_fraction = kinetic_energy_fraction
+        self.names = [n for n in snapshot_fields if n in flow.grid.at_node]
+        self.georef, self.on_step = georef, on_step
+        self.snaps = []
+        self.balance = _VolumeBalance(flow, self.processes)
+        self.t0 = self.t = flow.elapsed_time
+        self.hist_t, self.hist_e = [self.t], [kinetic_energy(flow)]
+        self.hist_m = [moving_particles(flow)]
+        self.peak, self.quiet_since = self.hist_e[0], None
+        self.pending = list(outs)
+        while self.pending and self.pending[0] <= self.t + 1e-12:
+            self._snapshot(self.pending.pop(0))
+        self.steps, self.ps0 = 0, flow.particle_steps
+        self.reason = None  # None while running
+        self.wall = 0.0  # wall-clock seconds of the loop so far
+
+    def _snapshot(self, t):
+        self.snaps.append(node_fields_to_dataset(self.flow.grid, self.names, georef=self.georef,
+                                                 time=t))  # fmt: skip
+
+    @property
+    def done(self) -> bool:
+        """The run reached its end time or deposition."""
+        return self.reason is not None
+
+    def run(self, progress=None, checkpoint_every=None, checkpoint=None) -> RunRecord | None:
+        """Step to the end (returns the :class:`RunRecord`), or, with ``checkpoint``,
+        call ``checkpoint(self)`` after the first step that ends at or beyond every
+        multiple of ``checkpoint_every`` seconds (the steps are not shortened for it)."""
+        flow, processes = self.flow, self.processes
+        end_time = self.end_time
+        next_cp = None
+        if checkpoint is not None and checkpoint_every:
+            next_cp = (math.floor(self.t / checkpoint_every + 1e-9) + 1) * checkpoint_every
+        bar = _Progress(end_time - self.t0, progress)
+        bar.update(self.t - self.t0, self.hist_m[-1])
+        wall0 = _time.perf_counter()
+        try:
+            while self.reason is None and self.t < end_time - 1e-12:
+                t = self.t
+                dt = flow.calc_time_step()
+                target = self.pending[0] if self.pending else end_time
+                dt = min(dt, target - t, end_time - t)
+                try:
+                    flow.run_one_step(dt)
+                    for c in processes:
+                        c.run_one_step(dt)
+                    self.balance.check(t + dt)
+                except FlowFailure as e:
+                    e.step = self.steps + 1
+                    raise
+                t = self.t = t + dt if t + dt < target - 1e-12 else target
+                self.steps += 1
+                e, m = kinetic_energy(flow), moving_particles(flow)
+                self.hist_t.append(t)
+                self.hist_e.append(e)
+                self.hist_m.append(m)
+                if self.on_step is not None:
+                    self.on_step(t)
+                while self.pending and self.pending[0] <= t + 1e-12:
+                    self._snapshot(self.pending.pop(0))
+                bar.update(t - self.t0, m)
+                if self.kinetic_energy_fraction is not None:
+                    self.peak = max(self.peak, e)
+                    peak = self.peak
+                    if peak > 0.0 and e < self.kinetic_energy_fraction * peak and e < peak:
+                        self.quiet_since = t if self.quiet_since is None else self.quiet_since
+                        if t - self.quiet_since >= self.quiet_duration:
+                            self.reason = "deposition"
+                    else:
+                        self.quiet_since = None
+                cp_due = next_cp is not None and t >= next_cp - 1e-12
+                if cp_due and self.reason is None and t < end_time - 1e-12:
+                    while next_cp <= t + 1e-12:
+                        next_cp += checkpoint_every
+                    self.wall += _time.perf_counter() - wall0
+                    wall0 = _time.perf_counter()
+                    checkpoint(self)
+                    wall0 = _time.perf_counter()
+        finally:
+            bar.close()
+            self.wall += _time.perf_counter() - wall0
+        if self.reason is None:
+            self.reason = "end_time"
+        return self.record()
+
+    def record(self) -> RunRecord:
+        """The :class:`RunRecord` of the finished loop."""
+        t = self.t
+        if self.reason == "deposition" and (not self.snaps or float(self.snaps[-1].time[0]) < t):
+            self._snapshot(t)
+        ds = (
+            xr.concat(
+                self.snaps, dim="time", data_vars="minimal", coords="minimal", compat="override"
+            )  # fmt: skip
+            if self.snaps
+            else xr.Dataset()
+        )
+        return RunRecord(
+            snapshots=ds,
+            end_time=t,
+            stop_reason=self.reason,
+            steps=self.steps,
+            wall_time=self.wall,
+            particle_steps=self.flow.particle_steps - self.ps0,
+            history=dict(
+                time=np.asarray(self.hist_t),
+                kinetic_energy=np.asarray(self.hist_e),
+                moving_particles=np.asarray(self.hist_m, dtype=np.int64),
+            ),  # fmt: skip
+        )

@@ -16,6 +16,7 @@ import numpy as np
 from landlab import Component, RasterModelGrid
 
 from .citation import CITATION
+from .failures import FlowFailure
 from .particles import RELEASE_SOLID, RELEASE_WATER, seed_particles
 from .solver.domain import Domain
 from .solver.grid_output import OUTPUT_FIELDS, GridOutput, sample_points
@@ -511,8 +512,20 @@ class SPHTwoPhaseFlow(Component):
         ``wave_speed``, ``compression_speed``, ``speed``)."""
         return time_step_limiter(self._stage, self._state, self._params.cfl, self._grid.dx)
 
+    def __setstate__(self, state):
+        """Unpickling (a checkpoint): Landlab's grid counts its node-status changes
+        anew when it is unpickled, so the walls read from it are marked current."""
+        self.__dict__.update(state)
+        self._domain.bc_code = self._domain.grid.bc_set_code
+
     def run_one_step(self, dt):
-        """Advance by ``dt`` seconds, sub-stepping at the stable step; returns ``dt``."""
+        """Advance by ``dt`` seconds, sub-stepping at the stable step; returns ``dt``.
+
+        Raises :class:`~landlab_geoflow.failures.FlowFailure` (time, phase, particle
+        id, last finite position, quantity) as soon as a particle's position,
+        velocity, volume, height, smoothing length, acceleration or bed data is not
+        finite; the state is then not usable.
+        """
         dt = float(dt)
         if not (dt >= 0.0 and np.isfinite(dt)):
             raise ValueError(f"dt must be a finite non-negative number, got {dt}")
@@ -536,7 +549,11 @@ class SPHTwoPhaseFlow(Component):
     def _step(self, dt):
         st = self._state
         n_particles = st.s.size + st.w.size
-        stage = self._integrator.step(dt, self._stage)
+        try:
+            stage = self._integrator.step(dt, self._stage)
+        except FlowFailure as e:  # a new position, velocity or acceleration is not finite
+            e.time = self._time + dt
+            raise
         self._particle_steps += n_particles
         self._n_steps += 1
         if self._n_steps % self._SORT_EVERY == 0:  # memory locality of the pair loops
@@ -547,6 +564,15 @@ class SPHTwoPhaseFlow(Component):
         else:
             self._stage = stage
             self._store_heights(stage)
+        self._check_stage(self._time + dt)
+
+    def _check_stage(self, t):
+        """The integrator's check of the stage now held, with the time ``t``."""
+        try:
+            self._integrator.check_stage(self._stage)
+        except FlowFailure as e:
+            e.time = t
+            raise
 
     def _update_stage(self):
         """Evaluate the stage at the present positions (fresh lists and heights)."""

@@ -28,17 +28,21 @@ Examples
 >>> round(r.summary["released_solid_volume_m3"]), round(r.summary["released_water_volume_m3"])
 (92000, 68000)
 >>> list(r.components)
-['flow', 'dewatering', 'pore', 'record', 'inputs']
+['flow', 'dewatering', 'pore', 'record', 'inputs', 'config']
 """
 
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
+from .checkpoint import CheckpointError, read_checkpoint, write_checkpoint
 from .config import RunConfig, output_times
-from .driver import DEFAULT_SNAPSHOT_FIELDS, run_coupled
+from .driver import DEFAULT_SNAPSHOT_FIELDS, CoupledLoop
+from .failures import FlowFailure
 from .model_builder import build_components
 from .model_inputs import Inputs, points_in_polygons, prepare_inputs, sha256
 from .results import CaseResult
@@ -50,6 +54,7 @@ __all__ = [
     "check_run",
     "points_in_polygons",
     "prepare_inputs",
+    "resume_run",
     "run_config",
     "runout_distance",
     "sha256",
@@ -105,11 +110,122 @@ def check_run(cfg: RunConfig, inputs: Inputs | None = None):
     return inputs, components
 
 
+class _PoreRatioMax:
+    """Running maximum of ``debris_flow__pore_pressure_ratio`` at the nodes (the loop's
+    ``on_step``), where that field exists."""
+
+    def __init__(self, flow):
+        self.flow, self.max_ru = flow, None
+        self()
+
+    def __call__(self, _t=None):
+        grid = self.flow.grid
+        if PORE_RATIO not in grid.at_node:
+            return
+        if self.max_ru is None:
+            self.max_ru = np.nan_to_num(np.asarray(grid.at_node[PORE_RATIO], dtype=float))
+            return
+        rs, cs = self.flow.active_window  # only the flow's active window can change
+        ru = np.nan_to_num(self.flow.window_view(PORE_RATIO))
+        block = self.max_ru.reshape(grid.shape)[rs, cs]
+        np.maximum(block, ru, out=block)
+
+
+@dataclass
+class _RunContext:
+    """Everything a run needs to go on: what a checkpoint pickles."""
+
+    cfg: RunConfig
+    inputs: Inputs
+    comps: dict
+    loop: CoupledLoop
+    pore_ratio: _PoreRatioMax
+    released: tuple  # (solid m3, water m3, solid particles, water particles)
+    setup_s: float
+    resumed_from: list = field(default_factory=list)  # checkpoint times resumed from
+
+
+def _start(cfg, inputs) -> _RunContext:
+    t_setup = time.perf_counter()
+    if inputs is None:
+        inputs = prepare_inputs(cfg)
+    comps = build_components(cfg, inputs.grid)
+    flow = comps["flow"]
+    released = (flow.solid_volume, flow.water_volume, flow.solid_particles.size,
+                flow.water_particles.size)  # fmt: skip
+    pore_ratio = _PoreRatioMax(flow)
+    run = cfg["run"]
+    deposition = run["stop"] == "deposition"
+    loop = CoupledLoop(
+        flow,
+        [c for k, c in comps.items() if k != "flow"],
+        end_time=run["end_time"],
+        output_times=output_times(cfg),
+        kinetic_energy_fraction=run["kinetic_energy_fraction"] if deposition else None,
+        quiet_duration=run["quiet_duration"],
+        snapshot_fields=snapshot_fields(cfg, inputs.grid),
+        georef=inputs.georef,
+        on_step=pore_ratio,
+    )
+    return _RunContext(cfg, inputs, comps, loop, pore_ratio, released,
+                       time.perf_counter() - t_setup)  # fmt: skip
+
+
+def _go(ctx: _RunContext, progress, checkpoint_dir):
+    """Run (or go on with) ``ctx`` to its end; checkpoints into ``checkpoint_dir``."""
+    every = ctx.cfg["run"]["checkpoint_interval"] if checkpoint_dir is not None else None
+
+    def save(loop):
+        write_checkpoint(checkpoint_dir, ctx, time=loop.t, name=ctx.cfg.name, step=loop.steps)
+
+    try:
+        rec = ctx.loop.run(progress=progress, checkpoint_every=every,
+                           checkpoint=save if every else None)  # fmt: skip
+    except FlowFailure as e:  # what the failed run's record keeps
+        e.context = ctx
+        v_s0, v_w0, n_s0, n_w0 = ctx.released
+        e.partial = {
+            "name": ctx.cfg.name,
+            "stop_reason": "failed",
+            "end_time_s": e.time,
+            "steps": e.step,
+            "solid_particles": int(n_s0),
+            "water_particles": int(n_w0),
+            "released_solid_volume_m3": float(v_s0),
+            "released_water_volume_m3": float(v_w0),
+            "setup_time_s": float(ctx.setup_s),
+            "wall_time_s": float(ctx.loop.wall),
+        }
+        raise
+    return _finish(ctx, rec)
+
+
+def resume_run(folder, progress: bool | None = None, threads: int | None = None):
+    """Go on with the run checkpointed in ``folder`` (:mod:`~landlab_geoflow.checkpoint`)
+    to its end, checkpointing on into it; returns the :class:`CaseResult` of
+    :func:`run_config`, bit-identical to the uninterrupted run's.
+
+    Raises :class:`~landlab_geoflow.checkpoint.CheckpointError` without a usable
+    checkpoint there.
+    """
+    from .threads import numba_threads
+
+    ctx = read_checkpoint(folder)
+    if not isinstance(ctx, _RunContext):
+        raise CheckpointError(f"{folder}: the checkpoint holds no run")
+    ctx.resumed_from.append(float(ctx.loop.t))
+    with numba_threads(threads) as n:
+        result = _go(ctx, progress, Path(folder))
+    result.summary["threads"] = n
+    return result
+
+
 def run_config(
     cfg: RunConfig,
     inputs: Inputs | None = None,
     progress: bool | None = None,
     threads: int | None = None,
+    checkpoint_dir=None,
 ):
     """Run ``cfg`` to its end time or deposition.
 
@@ -123,63 +239,39 @@ def run_config(
     threads : int or None
         Numba threads for the run (restored afterwards); None: as set (all cores by
         default). Results do not depend on it.
+    checkpoint_dir : path-like, optional
+        With ``[run] checkpoint_interval``, the folder that receives the checkpoints
+        (the run folder; :func:`resume_run` goes on from them).
 
     Returns
     -------
     result : CaseResult
         ``summary`` holds the headline figures; ``components`` the components
-        plus ``record`` (the :class:`~landlab_geoflow.driver.RunRecord`) and
-        ``inputs``.
+        plus ``record`` (the :class:`~landlab_geoflow.driver.RunRecord`),
+        ``inputs`` and ``config``.
+
+    Raises
+    ------
+    FlowFailure
+        On a blow-up or a volume balance beyond round-off
+        (:mod:`~landlab_geoflow.failures`); its ``partial`` holds the figures up to it
+        and its ``context`` the run.
     """
     from .threads import numba_threads
 
     with numba_threads(threads) as n:
-        result = _run(cfg, inputs, progress)
+        ctx = _start(cfg, inputs)
+        result = _go(ctx, progress, None if checkpoint_dir is None else Path(checkpoint_dir))
     result.summary["threads"] = n
     return result
 
 
-def _run(cfg, inputs, progress):
-    t_setup = time.perf_counter()
-    if inputs is None:
-        inputs = prepare_inputs(cfg)
-    grid = inputs.grid
-    comps = build_components(cfg, grid)
-    flow = comps["flow"]
-    v_s0, v_w0 = flow.solid_volume, flow.water_volume
-    n_s0, n_w0 = flow.solid_particles.size, flow.water_particles.size
-    setup_s = time.perf_counter() - t_setup
-
-    max_ru = None
-
-    def track(_t=None):
-        nonlocal max_ru
-        if PORE_RATIO in grid.at_node:
-            if max_ru is None:
-                max_ru = np.nan_to_num(np.asarray(grid.at_node[PORE_RATIO], dtype=float))
-                return
-            # only the flow's active window can change
-            rs, cs = flow.active_window
-            ru = np.nan_to_num(flow.window_view(PORE_RATIO))
-            block = max_ru.reshape(grid.shape)[rs, cs]
-            np.maximum(block, ru, out=block)
-
-    track()
-    fields = snapshot_fields(cfg, grid)
-    run = cfg["run"]
-    deposition = run["stop"] == "deposition"
-    rec = run_coupled(
-        flow,
-        [c for k, c in comps.items() if k != "flow"],
-        end_time=run["end_time"],
-        output_times=output_times(cfg),
-        kinetic_energy_fraction=run["kinetic_energy_fraction"] if deposition else None,
-        quiet_duration=run["quiet_duration"],
-        snapshot_fields=fields,
-        georef=inputs.georef,
-        progress=progress,
-        on_step=track,
-    )
+def _finish(ctx: _RunContext, rec):
+    """The summary of a finished run (:class:`CaseResult`)."""
+    cfg, inputs, comps = ctx.cfg, ctx.inputs, ctx.comps
+    flow, grid = comps["flow"], inputs.grid
+    v_s0, v_w0, n_s0, n_w0 = ctx.released
+    max_ru = ctx.pore_ratio.max_ru
     if max_ru is not None:
         grid.add_field(MAX_PORE_RATIO, max_ru, at="node", units="-", clobber=True)
 
@@ -218,12 +310,14 @@ def _run(cfg, inputs, progress):
         "max_speed_m_s": float(np.nanmax(at["debris_flow__maximum_speed"])),
         "max_impact_pressure_pa": float(np.nanmax(at["debris_flow__maximum_impact_pressure"])),
         "max_pore_pressure_ratio": None if max_ru is None else float(np.max(max_ru)),
-        "setup_time_s": float(setup_s),
+        "setup_time_s": float(ctx.setup_s),
         "wall_time_s": float(rec.wall_time),
         "particle_steps": int(rec.particle_steps),
         "particle_steps_per_second": float(rec.particle_steps_per_second),
         "component_timings_s": {k: float(v) for k, v in flow.timings.items()},
         **inputs.notes,
     }
-    comps = dict(comps, record=rec, inputs=inputs)
+    if ctx.resumed_from:
+        summary["resumed_from_time_s"] = list(ctx.resumed_from)
+    comps = dict(comps, record=rec, inputs=inputs, config=cfg)
     return CaseResult(grid=grid, snapshots=rec.snapshots, summary=summary, components=comps)

@@ -286,6 +286,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
             "fraction", 0.01, lo=0.0, hi=1.0, lo_open=True, hi_open=True, doc="stop: E_k < f E_peak"
         ),
         "quiet_duration": Key("time", 10.0, lo=0.0, lo_open=True),
+        "checkpoint_interval": Key(
+            "time", None, lo=0.0, lo_open=True, doc="checkpoint into the run folder every ..."
+        ),
     },
     "runout": {
         "thalweg": Key("path", doc="CSV with columns x_m, y_m (and s_m) along the thalweg"),

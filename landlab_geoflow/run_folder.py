@@ -15,9 +15,17 @@ leaves a half-written run folder. Contents (see ``docs/cli.md``):
 ``deposit_water_thickness.tif``     final vertical water partial depth (m)
 ``snapshots.nc``                    node fields at the output times (x, y, time, CRS)
 ``map.png``                         hillshade, maximum depth, final deposit outline
-``run.json``                        resolved config, versions, input sha256, timings,
-                                    results (``runout_m`` ...)
+``run.json``                        ``"status": "finished"``, resolved config, versions,
+                                    input sha256, timings, results (``runout_m`` ...)
 =================================== =================================================
+
+A run that failed (:class:`~landlab_geoflow.failures.FlowFailure`) gets a folder with
+``run.json`` (:func:`write_failed_run_folder`): ``"status": "failed"``, the failure
+record and the figures up to it, and no raster, so it never looks finished; the last
+good ``checkpoint.pkl`` stays beside it when the run wrote checkpoints. While a run
+with checkpoints is under way its folder holds ``checkpoint.pkl`` and a ``run.json``
+with ``"status": "running"`` (:mod:`~landlab_geoflow.checkpoint`); the finished (or
+failed) run's folder replaces it.
 
 GeoTIFFs are float32 with nodata -9999 on the DEM's grid and CRS.
 
@@ -29,6 +37,7 @@ Examples
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
 import json
 import os
@@ -41,9 +50,17 @@ from pathlib import Path
 
 import numpy as np
 
+from .checkpoint import CHECKPOINT, running_record
 from .plotting import write_map
 
-__all__ = ["GEOTIFFS", "RUN_JSON_FORMAT", "write_run_folder", "summary_text"]
+__all__ = [
+    "GEOTIFFS",
+    "RUN_JSON_FORMAT",
+    "prepare_checkpoint_folder",
+    "summary_text",
+    "write_failed_run_folder",
+    "write_run_folder",
+]
 
 #: GeoTIFF file -> node field written into it.
 GEOTIFFS = {
@@ -56,7 +73,7 @@ GEOTIFFS = {
     "deposit_water_thickness.tif": "debris_flow__water_depth",
 }
 NODATA = -9999.0
-RUN_JSON_FORMAT = 1
+RUN_JSON_FORMAT = 2  # 2: with ``status`` (and ``failure`` for failed runs)
 
 
 def _jsonable(obj):
@@ -106,14 +123,11 @@ def write_run_folder(out_dir, result, cfg, georef, *, command=None, overwrite=Fa
     overwrite : bool
         Replace an existing non-empty ``out_dir``.
     """
-    from .terrain_io import atomic_path, write_geotiff, write_netcdf
+    from .terrain_io import write_geotiff, write_netcdf
 
     t0 = time.perf_counter()
     out_dir = Path(out_dir).resolve()
-    check_out_dir(out_dir, overwrite)
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.partial-", dir=out_dir.parent))
-    try:
+    with _staged(out_dir, overwrite) as tmp:
         grid = result.grid
         written = []
         out = cfg["output"]
@@ -140,37 +154,106 @@ def write_run_folder(out_dir, result, cfg, georef, *, command=None, overwrite=Fa
         if out["map"]:
             write_map(grid, georef, tmp / "map.png", cfg.get("runout.depth_threshold"), cfg.name)
             written.append("map.png")
-        write_s = time.perf_counter() - t0
-        s = result.summary
-        doc = {
-            "format": RUN_JSON_FORMAT,
-            "name": cfg.name,
-            "created_utc": _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
-            "command": list(command) if command is not None else list(sys.argv),
-            "version": _versions()["landlab_geoflow"],
-            "versions": _versions(),
-            "crs": None if georef.crs is None else georef.crs.to_wkt(),
-            "crs_epsg": None if georef.crs is None else georef.crs.to_epsg(),
-            "config": cfg.to_dict(),
-            "inputs": result.components["inputs"].files if "inputs" in result.components else {},
-            "timings": {
-                "setup_s": s.get("setup_time_s"),
-                "run_s": s.get("wall_time_s"),
-                "write_s": write_s,
-                "steps": s.get("steps"),
-                "particle_steps": s.get("particle_steps"),
-                "particle_steps_per_second": s.get("particle_steps_per_second"),
-                "components_s": s.get("component_timings_s", {}),
-            },
-            "results": s,
-            "outputs": written + ["run.json"],
-        }
-        with atomic_path(tmp / "run.json") as p:
-            p.write_text(json.dumps(_jsonable(doc), indent=2, sort_keys=False) + "\n")
+        inputs = result.components["inputs"].files if "inputs" in result.components else {}
+        doc = _run_doc("finished", cfg, georef, command, inputs, result.summary,
+                       time.perf_counter() - t0, written)  # fmt: skip
+        _write_json(tmp, doc)
+    return out_dir
+
+
+def write_failed_run_folder(out_dir, failure, cfg, georef, inputs=None, *, command=None,
+                            overwrite=False):  # fmt: skip
+    """Write the record of a failed run (``run.json`` only, ``"status": "failed"``).
+
+    Parameters
+    ----------
+    out_dir : str or path-like
+        Target folder (the rules of :func:`write_run_folder`).
+    failure : FlowFailure
+        The failure; its ``partial`` (set by
+        :func:`landlab_geoflow.model_setup.run_config`) gives the figures up to it.
+    cfg, georef, command, overwrite
+        As for :func:`write_run_folder`; ``inputs`` the input files (role -> path, sha256).
+    """
+    out_dir = Path(out_dir).resolve()
+    with _staged(out_dir, overwrite) as tmp:
+        running = running_record(out_dir)
+        written = []
+        if running is not None and (out_dir / CHECKPOINT).is_file():  # the last good state
+            try:  # a second name for the same file: the original stays until the install
+                os.link(out_dir / CHECKPOINT, tmp / CHECKPOINT)
+            except OSError:
+                shutil.copy2(out_dir / CHECKPOINT, tmp / CHECKPOINT)
+            written.append(CHECKPOINT)
+        doc = _run_doc("failed", cfg, georef, command, inputs or {},
+                       dict(getattr(failure, "partial", None) or {}), 0.0, written)  # fmt: skip
+        doc["failure"] = failure.record()
+        if written:
+            doc["checkpoint"] = running["checkpoint"]
+        _write_json(tmp, doc)
+    return out_dir
+
+
+@contextlib.contextmanager
+def _staged(out_dir: Path, overwrite: bool):
+    """A temporary folder beside ``out_dir`` that replaces it when the block ends well
+    and is removed when it does not. A folder of a run under way (its ``run.json``
+    marked running: our own checkpoints) is replaced without ``overwrite``."""
+    overwrite = overwrite or running_record(out_dir) is not None
+    check_out_dir(out_dir, overwrite)
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.partial-", dir=out_dir.parent))
+    try:
+        yield tmp
         _install(tmp, out_dir, overwrite)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+
+
+def _run_doc(status, cfg, georef, command, inputs, summary, write_s, written) -> dict:
+    """The contents of ``run.json``."""
+    s = summary
+    return {
+        "format": RUN_JSON_FORMAT,
+        "status": status,
+        "name": cfg.name,
+        "created_utc": _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
+        "command": list(command) if command is not None else list(sys.argv),
+        "version": _versions()["landlab_geoflow"],
+        "versions": _versions(),
+        "crs": None if georef.crs is None else georef.crs.to_wkt(),
+        "crs_epsg": None if georef.crs is None else georef.crs.to_epsg(),
+        "config": cfg.to_dict(),
+        "inputs": inputs,
+        "timings": {
+            "setup_s": s.get("setup_time_s"),
+            "run_s": s.get("wall_time_s"),
+            "write_s": write_s,
+            "steps": s.get("steps"),
+            "particle_steps": s.get("particle_steps"),
+            "particle_steps_per_second": s.get("particle_steps_per_second"),
+            "components_s": s.get("component_timings_s", {}),
+        },
+        "results": s,
+        "outputs": written + ["run.json"],
+    }
+
+
+def _write_json(folder: Path, doc: dict):
+    from .terrain_io import atomic_path
+
+    with atomic_path(folder / "run.json") as p:
+        p.write_text(json.dumps(_jsonable(doc), indent=2, sort_keys=False) + "\n")
+
+
+def prepare_checkpoint_folder(out_dir) -> Path:
+    """The run folder of a run that writes checkpoints, made empty (the caller has
+    checked it with :func:`check_out_dir`: absent, empty, or to be overwritten)."""
+    out_dir = Path(out_dir).resolve()
+    if out_dir.exists() and any(out_dir.iterdir()):
+        shutil.rmtree(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
     return out_dir
 
 

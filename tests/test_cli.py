@@ -69,6 +69,7 @@ def test_run_end_to_end(tmp_path, capsys):
     doc = json.loads((out / "run.json").read_text())
     for key in ("config", "version", "inputs", "timings", "results", "outputs", "crs"):
         assert key in doc
+    assert doc["status"] == "finished" and doc["format"] == 2 and "failure" not in doc
     assert doc["config"]["material"]["terminal_velocity"] == 0.1
     assert doc["config"]["dem"]["path"] == str((tmp_path / "dem.tif").resolve())
     assert set(doc["inputs"]) == {"config", "dem", "release_mask"}
@@ -324,12 +325,12 @@ def test_interrupt_while_writing_leaves_nothing(tmp_path, capsys, monkeypatch):
 
 
 def test_interrupt_during_run_leaves_nothing(tmp_path, capsys, monkeypatch):
-    from landlab_geoflow import model_setup
+    from landlab_geoflow import driver
 
     def boom(*a, **k):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(model_setup, "run_coupled", boom)
+    monkeypatch.setattr(driver.CoupledLoop, "run", boom)
     out = tmp_path / "out"
     rc, _, err = _main(capsys, "run", write_config(tmp_path), "--out", out)
     assert rc == 130

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..failures import check_finite
 from ..kernels.boundaries import OUTSIDE
 
 __all__ = ["RungeKuttaIntegrator", "VerletIntegrator", "make_integrator"]
@@ -44,6 +45,34 @@ class _Integrator:
         self.evaluator = evaluator
         self.interphase = interphase
         self.timings = timings
+
+    def _check(self, key, x0, y0, xn, yn, vx, vy):
+        """:class:`~landlab_geoflow.failures.FlowFailure` if a new position or velocity
+        of phase ``key`` is not finite (before the walls and open edges see it: a
+        particle that blew up must not leave as outflow)."""
+        st = self.state
+        phase, ids = ("solid", st.sid) if key == "s" else ("water", st.wid)
+        check_finite(phase, ids, x0, y0, {"position": (xn, yn), "velocity": (vx, vy)})
+
+    def _check_start(self, x0, v0):
+        """The step's initial positions and velocities (set from outside, too): a
+        non-finite one is named before the step spreads it to the neighbours."""
+        for k, key in ((0, "s"), (2, "w")):
+            self._check(key, x0[k], x0[k + 1], x0[k], x0[k + 1], v0[k], v0[k + 1])
+
+    def check_stage(self, d):
+        """:class:`~landlab_geoflow.failures.FlowFailure` at the first particle whose
+        volume, height, smoothing length, acceleration or bed data at stage ``d`` is
+        not finite (solids first)."""
+        st = self.state
+        for key, phase, ids in (("s", "solid", st.sid), ("w", "water", st.wid)):
+            p, c = st.phase(key), d.phase(key)
+            if c is not None:
+                check_finite(phase, ids, p.x, p.y, {
+                    "volume": p.volume, "height": c.hp, "smoothing length": c.ell,
+                    "acceleration": (c.ax, c.ay), "bed gradient": (c.bx, c.by),
+                    "normal gravity": c.g_n,
+                })  # fmt: skip
 
     def _finish_move(self, key, xn, yn, v1, code):
         """Store new positions and velocities; remove particles outside (True if any)."""
@@ -63,6 +92,7 @@ class VerletIntegrator(_Integrator):
         ns, nw = s.size, w.size
         x0 = [s.x.copy(), s.y.copy(), w.x.copy(), w.y.copy()]
         v0 = [s.vx.copy(), s.vy.copy(), w.vx.copy(), w.vy.copy()]
+        self._check_start(x0, v0)
         f_s = ip.friction(d0)
         a0 = [*d0.accelerations("s", ns), *d0.accelerations("w", nw)]
         with self.timings.tick("interaction"):
@@ -72,6 +102,8 @@ class VerletIntegrator(_Integrator):
         vp = [np.ascontiguousarray(vs_p[:, 0]), np.ascontiguousarray(vs_p[:, 1]),
               np.ascontiguousarray(vw_p[:, 0]), np.ascontiguousarray(vw_p[:, 1])]  # fmt: skip
         codes, blocked = [], []
+        for k, key in ((0, "s"), (2, "w")):
+            self._check(key, x0[k], x0[k + 1], xn[k], xn[k + 1], vp[k], vp[k + 1])
         for k in (0, 2):
             vx_before, vy_before = vp[k].copy(), vp[k + 1].copy()
             codes.append(self.domain.walls(x0[k], x0[k + 1], xn[k], xn[k + 1], vp[k], vp[k + 1]))
@@ -82,13 +114,15 @@ class VerletIntegrator(_Integrator):
                                      d0.s.ell if ns else s.smoothing_length,
                                      d0.w.hp if nw else w.height,
                                      d0.w.ell if nw else w.smoothing_length)  # fmt: skip
+        self.check_stage(d1)  # before its accelerations reach the velocities
         a1 = [*d1.accelerations("s", ns), *d1.accelerations("w", nw)]
         abar = [0.5 * (a0[i] + a1[i]) for i in range(4)]
         with self.timings.tick("interaction"):
             vs1, _, _, vw1, _, _, _ = ip.interact(d0, v0, abar, f_s, dt, context=ctx, a1=a1)
-        for v1, (bx, by) in ((vs1, blocked[0]), (vw1, blocked[1])):
+        for key, k, v1, (bx, by) in (("s", 0, vs1, blocked[0]), ("w", 2, vw1, blocked[1])):
             v1[bx, 0] = 0.0  # the walls' blocking of the predictor holds for the step
             v1[by, 1] = 0.0
+            self._check(key, x0[k], x0[k + 1], xn[k], xn[k + 1], v1[:, 0], v1[:, 1])
         gone = self._finish_move("s", xn[0], xn[1], vs1, codes[0])
         gone |= self._finish_move("w", xn[2], xn[3], vw1, codes[1])
         return None if gone else d1
@@ -108,6 +142,7 @@ class RungeKuttaIntegrator(_Integrator):
         ns, nw = s.size, w.size
         x0 = [s.x.copy(), s.y.copy(), w.x.copy(), w.y.copy()]
         v0 = [s.vx.copy(), s.vy.copy(), w.vx.copy(), w.vy.copy()]
+        self._check_start(x0, v0)
         f_s = self.interphase.friction(d1)
         # friction of moving solids, frozen along their direction, enters the RK
         # stage states (not the mean explicit acceleration handed to the interaction)
@@ -174,6 +209,7 @@ class RungeKuttaIntegrator(_Integrator):
             vx = np.ascontiguousarray(v1[:, 0]) if p.size else np.zeros(0)
             vy = np.ascontiguousarray(v1[:, 1]) if p.size else np.zeros(0)
             xn, yn = np.ascontiguousarray(xn), np.ascontiguousarray(yn)
+            self._check(key, x0[k], x0[k + 1], xn, yn, vx, vy)
             code = self.domain.walls(x0[k], x0[k + 1], xn, yn, vx, vy)
             p.x, p.y, p.vx, p.vy = xn, yn, vx, vy
             st.remove(key, code == OUTSIDE)
