@@ -39,6 +39,7 @@ Examples
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field, fields
 
 import numpy as np
@@ -156,6 +157,9 @@ def _closed_mask(grid):
     return np.ascontiguousarray((grid.status_at_node == NodeStatus.CLOSED).reshape(grid.shape))
 
 
+MIN_THICKNESS = 1e-9  # m: thinner release (raster noise) is not seeded, with a warning
+
+
 def seed_particles(
     grid: RasterModelGrid,
     particle_spacing: float | None = None,
@@ -186,6 +190,13 @@ def seed_particles(
     ValueError
         For non-square cells, a non-positive spacing, negative or non-finite
         thickness, or release on CLOSED nodes.
+
+    Warns
+    -----
+    RuntimeWarning
+        Where a thickness lies in (0, :data:`MIN_THICKNESS`): those nodes (noise of
+        resampled rasters; such particles' squared heights underflow) are not
+        seeded, and the warning gives their count and volume.
     """
     if not isinstance(grid, RasterModelGrid):
         raise ValueError("particles can only be seeded on a RasterModelGrid")
@@ -215,6 +226,16 @@ def seed_particles(
             raise ValueError(f"{name} has non-finite values")
         if np.any(thick < 0.0):
             raise ValueError(f"{name} must be non-negative (min {thick.min()})")
+        film = (thick > 0.0) & (thick < MIN_THICKNESS)
+        if film.any():  # noise of resampled rasters: no particle can carry it
+            warnings.warn(
+                f"{name}: {int(film.sum())} node(s) with thickness in (0, {MIN_THICKNESS:g} m)"
+                f" ({float(thick[film].sum() * grid.dx * grid.dy):.3g} m3 in all) are not"
+                " seeded",
+                RuntimeWarning,
+                stacklevel=3,
+            )
+            thick = np.where(film, 0.0, thick)
         on_closed = (thick > 0.0) & closed.reshape(-1)
         if on_closed.any():
             raise ValueError(

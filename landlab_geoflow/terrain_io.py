@@ -226,10 +226,15 @@ def read_dem(path, name: str = ELEVATION, crs=None, close_nodata: bool = True):
 
 
 def _read_esri_ascii(path: Path, name: str, crs):
-    text = path.read_text()
-    header = esri_ascii.parse(text)
-    nodata = header.get("nodata_value", None)
-    grid = esri_ascii.loads(text, name=name, at="node")
+    try:
+        text = path.read_text()
+        header = esri_ascii.parse(text)
+        nodata = header.get("nodata_value", None)
+        grid = esri_ascii.loads(text, name=name, at="node")
+    except (esri_ascii.EsriAsciiError, UnicodeDecodeError, ValueError, KeyError,
+            IndexError) as e:  # fmt: skip
+        msg = " ".join(str(e).split()) or type(e).__name__
+        raise TerrainFormatError(f"{path}: not a readable ESRI ASCII grid ({msg})") from None
     grid.at_node[name] = grid.at_node[name].astype(np.float64)
     if not np.isclose(grid.dx, grid.dy):
         raise TerrainFormatError(f"{path}: non-square cells")

@@ -1,5 +1,7 @@
 """Particle seeding and conservative particle-to-node transfer."""
 
+import warnings
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -78,6 +80,25 @@ def test_no_release_gives_empty_sets():
     grid.add_zeros("debris_flow__release_solid_thickness", at="node")
     solid, _ = seed_particles(grid)
     assert solid.size == 0 and solid.total_volume == 0.0
+
+
+def test_film_thinner_than_a_nanometre_is_not_seeded_and_says_so():
+    """Raster noise (here 1e-300 m and 1e-12 m) cannot be carried by a particle (its
+    squared height underflows): those nodes are left out, with their volume named."""
+    grid = _release_grid()
+    hs = grid.at_node["debris_flow__release_solid_thickness"]
+    full = seed_particles(grid)[0]
+    core = grid.core_nodes
+    film = core[hs[core] == 0.0][:3]
+    hs[film] = [1e-300, 1e-12, 5e-10]
+    with pytest.warns(RuntimeWarning, match=r"3 node\(s\) with thickness in \(0, 1e-09 m\)"):
+        solid, _ = seed_particles(grid)
+    assert solid.size == full.size and solid.total_volume == full.total_volume
+    hs[film] = 2e-9  # above the floor: seeded, no warning
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        solid, _ = seed_particles(grid)
+    assert solid.total_volume == pytest.approx(full.total_volume + 3 * 2e-9 * grid.dx**2)
 
 
 @pytest.mark.parametrize(
