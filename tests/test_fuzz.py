@@ -164,6 +164,7 @@ def _dem_config(folder: Path, dem: str) -> Path:
 
 
 @FUZZ
+@pytest.mark.filterwarnings("ignore::rasterio.errors.NotGeoreferencedWarning")
 @given(
     cut=st.floats(0.0, 0.999),
     flips=st.lists(st.tuples(st.floats(0, 0.999), st.integers(0, 255)), max_size=4),
