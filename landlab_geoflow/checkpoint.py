@@ -31,7 +31,14 @@ import os
 import pickle
 from pathlib import Path
 
-__all__ = ["CHECKPOINT", "CheckpointError", "read_checkpoint", "running_record", "write_checkpoint"]
+__all__ = [
+    "CHECKPOINT",
+    "CheckpointError",
+    "mark_running",
+    "read_checkpoint",
+    "running_record",
+    "write_checkpoint",
+]
 
 CHECKPOINT = "checkpoint.pkl"
 _FORMAT = 1
@@ -73,9 +80,15 @@ def write_checkpoint(folder, context, *, time, name, step=None):
     doc = {"format": _FORMAT, "version": _version(), "context": context}
     proto = pickle.HIGHEST_PROTOCOL
     size = _atomic_write(folder / CHECKPOINT, lambda f: pickle.dump(doc, f, protocol=proto))
-    rec = {"status": "running", "name": name, "version": _version(),
-           "checkpoint": {"file": CHECKPOINT, "time_s": float(time), "step": step,
-                          "bytes": size},
+    mark_running(folder, name, {"file": CHECKPOINT, "time_s": float(time), "step": step,
+                                "bytes": size})  # fmt: skip
+
+
+def mark_running(folder, name, checkpoint=None):
+    """Write ``folder/run.json`` saying a run is under way there (``checkpoint``: the
+    last one written, None before the first)."""
+    folder = Path(folder)
+    rec = {"status": "running", "name": name, "version": _version(), "checkpoint": checkpoint,
            "resume": f"geoflow run --resume {folder}"}  # fmt: skip
     text = (json.dumps(rec, indent=2) + "\n").encode()
     _atomic_write(folder / "run.json", lambda f: f.write(text))
@@ -103,7 +116,8 @@ def read_checkpoint(folder):
         raise CheckpointError(f"{folder}: no {CHECKPOINT} (run with [run] checkpoint_interval "
                               "to write checkpoints)")  # fmt: skip
     try:
-        doc = pickle.loads(p.read_bytes())
+        with open(p, "rb") as f:
+            doc = pickle.load(f)
     except Exception as e:  # noqa: BLE001 - any unpickling error means an unusable file
         raise CheckpointError(f"{p}: unreadable checkpoint ({type(e).__name__})") from None
     if not isinstance(doc, dict) or doc.get("format") != _FORMAT or "context" not in doc:

@@ -180,8 +180,9 @@ def _cmd_run(args, argv) -> int:
         if given or args.overwrite:
             raise InputError(f"--resume: goes on with the checkpointed run's own config and "
                              f"folder; drop {', '.join(given) or '--overwrite'}")  # fmt: skip
-        return _finish_run(lambda: resume_run(args.resume, progress, threads),
-                           args.resume, cmd, resumed=True)  # fmt: skip
+        # the folder is the checkpointed run's own: its record is replaced, whatever it says
+        return _finish_run(lambda: resume_run(args.resume, progress, threads), args.resume, cmd,
+                           overwrite=True, checkpoints=True)  # fmt: skip
     cfg = _load(args)
     out = args.out if args.out is not None else Path("runs") / cfg.name
     try:
@@ -191,7 +192,7 @@ def _cmd_run(args, argv) -> int:
     inputs = prepare_inputs(cfg)
     checkpoints = None
     if cfg["run"]["checkpoint_interval"] is not None:
-        checkpoints = prepare_checkpoint_folder(out)
+        checkpoints = prepare_checkpoint_folder(out, cfg.name)
     return _finish_run(
         lambda: run_config(
             cfg, inputs, progress=progress, threads=threads, checkpoint_dir=checkpoints
@@ -199,11 +200,13 @@ def _cmd_run(args, argv) -> int:
         out,
         cmd,
         overwrite=args.overwrite,
+        checkpoints=checkpoints is not None,
     )
 
 
-def _finish_run(go, out, cmd, overwrite=False, resumed=False) -> int:
-    """Run ``go()`` and write its run folder (or the failed run's record: exit 3)."""
+def _finish_run(go, out, cmd, overwrite=False, checkpoints=False) -> int:
+    """Run ``go()`` and write its run folder (or the failed run's record: exit 3);
+    ``checkpoints``: the run checkpoints into ``out``."""
     from .checkpoint import CheckpointError, running_record
     from .failures import FlowFailure
     from .run_folder import summary_text, write_failed_run_folder, write_run_folder
@@ -219,9 +222,15 @@ def _finish_run(go, out, cmd, overwrite=False, resumed=False) -> int:
         return EXIT_INTERRUPTED
     except FlowFailure as e:  # a blow-up: the record of the failed run, exit 3
         ctx = getattr(e, "context", None)
-        folder = write_failed_run_folder(out, e, ctx.cfg, ctx.inputs.georef, ctx.inputs.files,
-                                         command=cmd, overwrite=overwrite)  # fmt: skip
-        print(f"geoflow: run failed: {e}; record in {folder / 'run.json'}", file=sys.stderr)
+        try:
+            folder = write_failed_run_folder(out, e, ctx.cfg, ctx.inputs.georef,
+                                             ctx.inputs.files, command=cmd,
+                                             overwrite=overwrite,
+                                             keep_checkpoint=checkpoints)  # fmt: skip
+            where = f"record in {folder / 'run.json'}"
+        except Exception as w:  # noqa: BLE001 - the failure itself must still be told
+            where = f"no record written ({type(w).__name__}: {' '.join(str(w).split())})"
+        print(f"geoflow: run failed: {e}; {where}", file=sys.stderr)
         return EXIT_FAILED
     inputs = result.components["inputs"]
     cfg = result.components["config"]

@@ -108,7 +108,7 @@ class _VolumeBalance:
 class _Progress:
     """A tqdm bar on a terminal, silence elsewhere."""
 
-    def __init__(self, total, enabled):
+    def __init__(self, total, enabled, initial=0.0):
         if enabled is None:
             enabled = sys.stderr.isatty()
         self._bar = None
@@ -117,6 +117,7 @@ class _Progress:
 
             self._bar = tqdm(
                 total=float(total),
+                initial=float(initial),
                 unit="s",
                 unit_scale=False,
                 bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} s sim [{elapsed}<{remaining}] "
@@ -124,7 +125,7 @@ class _Progress:
                 file=sys.stderr,
                 smoothing=0.05,
             )
-        self._done = 0.0
+        self._done = float(initial)
 
     def update(self, t, moving):
         if self._bar is not None:
@@ -235,8 +236,7 @@ class CoupledLoop:
         next_cp = None
         if checkpoint is not None and checkpoint_every:
             next_cp = (math.floor(self.t / checkpoint_every + 1e-9) + 1) * checkpoint_every
-        bar = _Progress(end_time - self.t0, progress)
-        bar.update(self.t - self.t0, self.hist_m[-1])
+        bar = _Progress(end_time - self.t0, progress, initial=self.t - self.t0)
         wall0 = _time.perf_counter()
         try:
             while self.reason is None and self.t < end_time - 1e-12:
@@ -249,8 +249,10 @@ class CoupledLoop:
                     for c in processes:
                         c.run_one_step(dt)
                     self.balance.check(t + dt)
-                except FlowFailure as e:
+                except FlowFailure as e:  # from the flow, a process or the balance
                     e.step = self.steps + 1
+                    if e.time is None:
+                        e.time = t + dt
                     raise
                 t = self.t = t + dt if t + dt < target - 1e-12 else target
                 self.steps += 1
@@ -274,8 +276,7 @@ class CoupledLoop:
                         self.quiet_since = None
                 cp_due = next_cp is not None and t >= next_cp - 1e-12
                 if cp_due and self.reason is None and t < end_time - 1e-12:
-                    while next_cp <= t + 1e-12:
-                        next_cp += checkpoint_every
+                    next_cp = (math.floor(t / checkpoint_every + 1e-9) + 1) * checkpoint_every
                     self.wall += _time.perf_counter() - wall0
                     wall0 = _time.perf_counter()
                     checkpoint(self)

@@ -512,11 +512,21 @@ class SPHTwoPhaseFlow(Component):
         ``wave_speed``, ``compression_speed``, ``speed``)."""
         return time_step_limiter(self._stage, self._state, self._params.cfl, self._grid.dx)
 
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["_pickled_bc_code"] = self._domain.grid.bc_set_code
+        return state
+
     def __setstate__(self, state):
         """Unpickling (a checkpoint): Landlab's grid counts its node-status changes
-        anew when it is unpickled, so the walls read from it are marked current."""
+        anew when it is unpickled, so the walls and the bed read from it are marked
+        current again, or still out of date where they were when pickled."""
+        pickled = state.pop("_pickled_bc_code", None)
         self.__dict__.update(state)
-        self._domain.bc_code = self._domain.grid.bc_set_code
+        now = self._domain.grid.bc_set_code
+        for obj, attr in ((self._domain, "bc_code"), (self._domain.bed, "_bc_code")):
+            if obj is not None and hasattr(obj, attr):
+                setattr(obj, attr, now if getattr(obj, attr) == pickled else now - 1)
 
     def run_one_step(self, dt):
         """Advance by ``dt`` seconds, sub-stepping at the stable step; returns ``dt``.

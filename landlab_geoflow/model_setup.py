@@ -33,7 +33,9 @@ Examples
 
 from __future__ import annotations
 
+import pickle
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -174,9 +176,16 @@ def _start(cfg, inputs) -> _RunContext:
 def _go(ctx: _RunContext, progress, checkpoint_dir):
     """Run (or go on with) ``ctx`` to its end; checkpoints into ``checkpoint_dir``."""
     every = ctx.cfg["run"]["checkpoint_interval"] if checkpoint_dir is not None else None
+    if checkpoint_dir is not None and every is None:
+        raise ValueError("checkpoint_dir needs [run] checkpoint_interval in the config")
 
     def save(loop):
-        write_checkpoint(checkpoint_dir, ctx, time=loop.t, name=ctx.cfg.name, step=loop.steps)
+        try:
+            write_checkpoint(checkpoint_dir, ctx, time=loop.t, name=ctx.cfg.name,
+                             step=loop.steps)  # fmt: skip
+        except (OSError, pickle.PicklingError) as e:  # the run goes on; the last one stays
+            warnings.warn(f"checkpoint at t = {loop.t:.6g} s not written ({e}); the run goes "
+                          "on", RuntimeWarning, stacklevel=2)  # fmt: skip
 
     try:
         rec = ctx.loop.run(progress=progress, checkpoint_every=every,
@@ -188,7 +197,7 @@ def _go(ctx: _RunContext, progress, checkpoint_dir):
             "name": ctx.cfg.name,
             "stop_reason": "failed",
             "end_time_s": e.time,
-            "steps": e.step,
+            "steps": None if e.step is None else e.step - 1,  # completed before the failure
             "solid_particles": int(n_s0),
             "water_particles": int(n_w0),
             "released_solid_volume_m3": float(v_s0),

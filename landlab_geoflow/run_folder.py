@@ -50,7 +50,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .checkpoint import CHECKPOINT, running_record
+from .checkpoint import CHECKPOINT, mark_running, running_record
 from .plotting import write_map
 
 __all__ = [
@@ -162,7 +162,7 @@ def write_run_folder(out_dir, result, cfg, georef, *, command=None, overwrite=Fa
 
 
 def write_failed_run_folder(out_dir, failure, cfg, georef, inputs=None, *, command=None,
-                            overwrite=False):  # fmt: skip
+                            overwrite=False, keep_checkpoint=False):  # fmt: skip
     """Write the record of a failed run (``run.json`` only, ``"status": "failed"``).
 
     Parameters
@@ -174,12 +174,14 @@ def write_failed_run_folder(out_dir, failure, cfg, georef, inputs=None, *, comma
         :func:`landlab_geoflow.model_setup.run_config`) gives the figures up to it.
     cfg, georef, command, overwrite
         As for :func:`write_run_folder`; ``inputs`` the input files (role -> path, sha256).
+    keep_checkpoint : bool
+        The folder's ``checkpoint.pkl`` is this run's (it wrote checkpoints there, or
+        was resumed from there): keep it beside the record, the last good state.
     """
     out_dir = Path(out_dir).resolve()
     with _staged(out_dir, overwrite) as tmp:
-        running = running_record(out_dir)
         written = []
-        if running is not None and (out_dir / CHECKPOINT).is_file():  # the last good state
+        if keep_checkpoint and (out_dir / CHECKPOINT).is_file():  # its last good state
             try:  # a second name for the same file: the original stays until the install
                 os.link(out_dir / CHECKPOINT, tmp / CHECKPOINT)
             except OSError:
@@ -189,9 +191,18 @@ def write_failed_run_folder(out_dir, failure, cfg, georef, inputs=None, *, comma
                        dict(getattr(failure, "partial", None) or {}), 0.0, written)  # fmt: skip
         doc["failure"] = failure.record()
         if written:
-            doc["checkpoint"] = running["checkpoint"]
+            doc["checkpoint"] = _previous_record(out_dir).get("checkpoint")
         _write_json(tmp, doc)
     return out_dir
+
+
+def _previous_record(folder: Path) -> dict:
+    """The ``run.json`` already in ``folder`` (empty if none or unreadable)."""
+    try:
+        doc = json.loads((folder / "run.json").read_text())
+    except (OSError, ValueError):
+        return {}
+    return doc if isinstance(doc, dict) else {}
 
 
 @contextlib.contextmanager
@@ -247,13 +258,15 @@ def _write_json(folder: Path, doc: dict):
         p.write_text(json.dumps(_jsonable(doc), indent=2, sort_keys=False) + "\n")
 
 
-def prepare_checkpoint_folder(out_dir) -> Path:
-    """The run folder of a run that writes checkpoints, made empty (the caller has
-    checked it with :func:`check_out_dir`: absent, empty, or to be overwritten)."""
+def prepare_checkpoint_folder(out_dir, name) -> Path:
+    """The run folder of a run that writes checkpoints, emptied and marked running
+    (``run.json``; the caller has checked it with :func:`check_out_dir`: absent,
+    empty, or to be overwritten), so that no other run takes it meanwhile."""
     out_dir = Path(out_dir).resolve()
     if out_dir.exists() and any(out_dir.iterdir()):
         shutil.rmtree(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    mark_running(out_dir, name)
     return out_dir
 
 

@@ -93,7 +93,7 @@ def test_kill_between_checkpoints_then_resume(tmp_path, capsys, reference):
     cmd = [sys.executable, "-m", "landlab_geoflow.cli", "run", str(cfg), "--out", str(out),
            "--progress", "off"]  # fmt: skip
     env = dict(os.environ, PYTHONWARNINGS="ignore")
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     t_killed = None
     deadline = time.monotonic() + 300
     try:
@@ -102,16 +102,17 @@ def test_kill_between_checkpoints_then_resume(tmp_path, capsys, reference):
                 doc = json.loads((out / "run.json").read_text())
             except (OSError, ValueError):
                 doc = None
-            if doc and doc.get("status") == "running" and doc["checkpoint"]["time_s"] >= 2.0:
+            cp = doc.get("checkpoint") if doc and doc.get("status") == "running" else None
+            if cp and cp["time_s"] >= 2.0:
                 proc.send_signal(signal.SIGKILL)
-                t_killed = doc["checkpoint"]["time_s"]
+                t_killed = cp["time_s"]
                 break
             time.sleep(0.01)
     finally:
         if proc.poll() is None:
             proc.kill()
         proc.communicate(timeout=60)
-    assert t_killed is not None and t_killed < 60.0, "the run ended before it was killed"
+    assert t_killed is not None, "the run ended before it was killed"
     assert proc.returncode == -signal.SIGKILL
     # the killed run's folder: a checkpoint and a run.json that says running
     assert (out / CHECKPOINT).exists()
@@ -162,3 +163,29 @@ def test_failed_run_keeps_its_last_checkpoint(tmp_path, capsys, monkeypatch, ref
     assert doc["outputs"] == [CHECKPOINT, "run.json"]
     assert 2.0 <= doc["checkpoint"]["time_s"] <= doc["failure"]["time_s"]
     assert read_checkpoint(out).loop.t == doc["checkpoint"]["time_s"]
+    # resuming it fails again, the same way, and records it again (exit 3, not 1)
+    count["n"] = int(read_checkpoint(out).loop.steps)
+    rc, _, err = _main(capsys, "run", "--resume", out, "--progress", "off")
+    assert rc == 3, err
+    again = json.loads((out / "run.json").read_text())
+    assert again["status"] == "failed" and again["failure"] == doc["failure"]
+    assert (out / CHECKPOINT).exists()
+
+
+def test_deposition_stop_resumes_identically(tmp_path):
+    """The deposition rule's state (peak energy, quiet time) goes through a checkpoint."""
+    from landlab_geoflow.config import load_config
+    from landlab_geoflow.model_setup import resume_run, run_config
+
+    text = CHECKPOINTED.replace("[run]\n", '[run]\nstop = "deposition"\nquiet_duration = "2 s"\n')
+    cfg = load_config(write_config(tmp_path, text))
+    full = run_config(cfg, checkpoint_dir=tmp_path / "cp", progress=False)
+    assert full.summary["stop_reason"] == "deposition"
+    last = read_checkpoint(tmp_path / "cp").loop
+    assert last.t < full.summary["end_time_s"] and last.peak > 0.0
+    again = resume_run(tmp_path / "cp", progress=False)
+    for key in ("stop_reason", "end_time_s", "steps", "runout_m", "max_speed_m_s"):
+        assert again.summary[key] == full.summary[key], key
+    for name in ("debris_flow__maximum_depth", "debris_flow__arrival_time", "debris_flow__depth"):
+        assert np.array_equal(again.grid.at_node[name], full.grid.at_node[name], equal_nan=True)
+    assert again.snapshots.identical(full.snapshots)

@@ -115,6 +115,27 @@ def test_volume_balance_is_checked_every_step():
         check_balance("water", 1.0, float("nan"), 0.0)
 
 
+class _Blower:
+    """A process component whose own state blows up at its third step."""
+
+    def __init__(self):
+        self.calls = 0
+
+    def run_one_step(self, dt):
+        self.calls += 1
+        if self.calls == 3:
+            raise FlowFailure("non-finite pore pressure", phase="solid", particle_id=7)
+
+
+def test_failure_of_a_process_gets_the_time_and_step():
+    flow = _block_flow()
+    with pytest.raises(FlowFailure) as info:
+        run_coupled(flow, [_Blower()], end_time=2.0, progress=False)
+    e = info.value
+    assert e.step == 3 and e.time == pytest.approx(flow.elapsed_time)
+    assert str(e).startswith(f"t = {e.time:.6g} s, step 3: solid particle 7: non-finite pore")
+
+
 def test_run_without_failure_balances():
     flow = _block_flow()
     rec = run_coupled(flow, [_Leak(flow, 10**9, 0.5)], end_time=0.5, progress=False)
@@ -141,7 +162,7 @@ def test_cli_blow_up_exit_3_with_failed_record(tmp_path, capsys, monkeypatch):
     f = doc["failure"]
     assert f["quantity"] == "non-finite velocity" and f["step"] == 6 and f["phase"] == "solid"
     assert f["value"] == "nan" and len(f["position_m"]) == 2
-    assert doc["results"]["stop_reason"] == "failed" and doc["results"]["steps"] == 6
+    assert doc["results"]["stop_reason"] == "failed" and doc["results"]["steps"] == 5
     assert doc["results"]["released_solid_volume_m3"] == pytest.approx(57.6)
     assert doc["config"]["material"]["terminal_velocity"] == 0.1
     # a finished run over it (with --overwrite) replaces the record
