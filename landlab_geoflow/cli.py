@@ -23,6 +23,7 @@ popocatepetl ...
 from __future__ import annotations
 
 import argparse
+import shutil
 import sys
 import tomllib
 from pathlib import Path
@@ -207,7 +208,7 @@ def _cmd_run(args, argv) -> int:
 def _finish_run(go, out, cmd, overwrite=False, checkpoints=False) -> int:
     """Run ``go()`` and write its run folder (or the failed run's record: exit 3);
     ``checkpoints``: the run checkpoints into ``out``."""
-    from .checkpoint import CheckpointError, running_record
+    from .checkpoint import CHECKPOINT, CheckpointError, running_record
     from .failures import FlowFailure
     from .run_folder import summary_text, write_failed_run_folder, write_run_folder
 
@@ -217,6 +218,9 @@ def _finish_run(go, out, cmd, overwrite=False, checkpoints=False) -> int:
         raise InputError(f"--resume: {e}") from None
     except KeyboardInterrupt:
         if running_record(out) is None:
+            raise
+        if not (Path(out) / CHECKPOINT).is_file():  # before the first checkpoint: nothing
+            shutil.rmtree(out, ignore_errors=True)
             raise
         print(f"geoflow: interrupted; go on with: geoflow run --resume {out}", file=sys.stderr)
         return EXIT_INTERRUPTED

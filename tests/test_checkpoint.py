@@ -189,3 +189,32 @@ def test_deposition_stop_resumes_identically(tmp_path):
     for name in ("debris_flow__maximum_depth", "debris_flow__arrival_time", "debris_flow__depth"):
         assert np.array_equal(again.grid.at_node[name], full.grid.at_node[name], equal_nan=True)
     assert again.snapshots.identical(full.snapshots)
+
+
+def test_ctrl_c_keeps_a_checkpointed_folder_only_after_a_checkpoint(tmp_path, capsys, monkeypatch):
+    from landlab_geoflow import model_setup
+
+    original = model_setup.write_checkpoint
+
+    def write_then_interrupt(*a, **k):
+        original(*a, **k)
+        raise KeyboardInterrupt
+
+    cfg = write_config(tmp_path, CHECKPOINTED)
+    monkeypatch.setattr(model_setup, "write_checkpoint", write_then_interrupt)
+    out = tmp_path / "after"
+    rc, _, err = _main(capsys, "run", cfg, "--out", out)
+    assert rc == 130 and f"geoflow run --resume {out}" in err and err.count("\n") == 1
+    assert (out / CHECKPOINT).exists()
+    monkeypatch.undo()
+    rc, _, err = _main(capsys, "run", "--resume", out, "--progress", "off")
+    assert rc == 0, err
+
+    def interrupt(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(model_setup, "write_checkpoint", interrupt)
+    out = tmp_path / "before"
+    rc, _, err = _main(capsys, "run", cfg, "--out", out)
+    assert rc == 130 and "no run folder written" in err
+    assert not out.exists()
