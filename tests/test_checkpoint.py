@@ -85,15 +85,30 @@ def test_checkpoints_change_nothing_and_resume_in_process(tmp_path, capsys, refe
     assert doc["results"]["runout_m"] == ref_results["runout_m"]
 
 
-def test_kill_between_checkpoints_then_resume(tmp_path, capsys, reference):
-    """kill -9 a run after its first checkpoint; --resume gives the same arrays."""
-    ref_arrays, ref_results = reference
-    out = tmp_path / "out"
-    cfg = write_config(tmp_path, CHECKPOINTED)
-    cmd = [sys.executable, "-m", "landlab_geoflow.cli", "run", str(cfg), "--out", str(out),
-           "--progress", "off"]  # fmt: skip
+def _geoflow(*argv):
+    """``geoflow`` in a process of its own (it loads the kernels from numba's cache)."""
+    cmd = [sys.executable, "-m", "landlab_geoflow.cli", *map(str, argv), "--progress", "off"]
     env = dict(os.environ, PYTHONWARNINGS="ignore")
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True)  # fmt: skip
+
+
+def test_kill_between_checkpoints_then_resume(tmp_path):
+    """kill -9 a run after its first checkpoint; ``--resume`` gives the same arrays.
+
+    Every run here is a process of its own, after a warm-up run has put every kernel
+    in numba's cache: results differ at round-off between kernels compiled in the
+    running process and kernels loaded from the cache (docs/flow.md, Known gaps), and
+    the interrupted and the resumed process both load them from the cache.
+    """
+    cfg = write_config(tmp_path, CHECKPOINTED)
+    warm = _geoflow("run", cfg, "--out", tmp_path / "warm", "--set", 'run.end_time="4 s"',
+                    "--set", 'run.output_interval="2 s"')  # fmt: skip
+    assert warm.wait(timeout=300) == 0, warm.stderr.read()
+    ref = _geoflow("run", write_config(tmp_path, LONG, "long.toml"), "--out", tmp_path / "ref")
+    assert ref.wait(timeout=300) == 0, ref.stderr.read()
+    out = tmp_path / "out"
+    proc = _geoflow("run", cfg, "--out", out)
     t_killed = None
     deadline = time.monotonic() + 300
     try:
@@ -119,15 +134,15 @@ def test_kill_between_checkpoints_then_resume(tmp_path, capsys, reference):
     assert json.loads((out / "run.json").read_text())["status"] == "running"
     assert not list(out.glob("*.tif"))
     assert read_checkpoint(out).loop.t >= 2.0
-    rc, stdout, err = _main(capsys, "run", "--resume", out, "--progress", "off")
-    assert rc == 0, err
-    assert "runout" in stdout
+    resumed = _geoflow("run", "--resume", out)
+    assert resumed.wait(timeout=300) == 0, resumed.stderr.read()
     doc = json.loads((out / "run.json").read_text())
+    ref_doc = json.loads((tmp_path / "ref" / "run.json").read_text())
     assert doc["status"] == "finished" and not (out / CHECKPOINT).exists()
     assert doc["results"]["resumed_from_time_s"][0] >= 2.0
-    _assert_identical(_arrays(out), ref_arrays)
+    _assert_identical(_arrays(out), _arrays(tmp_path / "ref"))
     for key in ("steps", "end_time_s", "runout_m", "volume_balance_error", "max_speed_m_s"):
-        assert doc["results"][key] == ref_results[key], key
+        assert doc["results"][key] == ref_doc["results"][key], key
 
 
 def test_resume_refuses_bad_use(tmp_path, capsys):
