@@ -102,8 +102,18 @@ def check_finite(phase, ids, x, y, arrays) -> None:
     of one value per particle; ``x``, ``y`` are positions to report (the last
     finite ones). Names are checked in order, particles by index.
     """
-    for name, arrs in arrays.items():
-        for a in arrs if isinstance(arrs, tuple) else (arrs,):
+    groups = [(name, arrs if isinstance(arrs, tuple) else (arrs,)) for name, arrs in arrays.items()]
+    # fast path, every step: NaN and infinities propagate through sums (a finite total
+    # means all values are finite; an overflowing total only leads to the exact search)
+    total = 0.0
+    for _, arrs in groups:
+        for a in arrs:
+            if a is not None and a.size:
+                total += float(np.sum(a))
+    if math.isfinite(total):
+        return
+    for name, arrs in groups:
+        for a in arrs:
             if a is None or a.size == 0:
                 continue
             bad = ~np.isfinite(a)

@@ -571,10 +571,10 @@ class SPHTwoPhaseFlow(Component):
             stage = None
         if stage is None:  # particles left or were re-ordered: evaluate the new arrays
             self._update_stage()
-        else:
+            self._check_stage(self._time + dt)
+        else:  # the integrator checked it
             self._stage = stage
             self._store_heights(stage)
-        self._check_stage(self._time + dt)
 
     def _check_stage(self, t):
         """The integrator's check of the stage now held, with the time ``t``."""
