@@ -183,7 +183,8 @@ def _go(ctx: _RunContext, progress, checkpoint_dir):
         try:
             write_checkpoint(checkpoint_dir, ctx, time=loop.t, name=ctx.cfg.name,
                              step=loop.steps)  # fmt: skip
-        except (OSError, pickle.PicklingError) as e:  # the run goes on; the last one stays
+        # disk full, or a component that does not pickle: the run goes on, the last stays
+        except (OSError, pickle.PicklingError, TypeError, AttributeError) as e:
             warnings.warn(f"checkpoint at t = {loop.t:.6g} s not written ({e}); the run goes "
                           "on", RuntimeWarning, stacklevel=2)  # fmt: skip
 
