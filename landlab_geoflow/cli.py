@@ -6,6 +6,7 @@ Usage::
     geoflow run --case popocatepetl [--out DIR]
     geoflow validate CONFIG.toml | --case NAME
     geoflow cases
+    geoflow ensemble ENSEMBLE.toml [--out DIR] [--workers N] [--scheduler ADDRESS]
 
 ``--debug`` (anywhere) shows tracebacks. Exit codes: 0 success, 1 internal
 error, 2 bad input (config, input files, run folder), 130 interrupted. Bad
@@ -27,6 +28,9 @@ import shutil
 import sys
 import tomllib
 from pathlib import Path
+
+from .ensemble.command import add_parser as ensemble_parser
+from .ensemble.command import command as ensemble_command
 
 __all__ = [
     "main",
@@ -70,7 +74,8 @@ def build_parser() -> argparse.ArgumentParser:
         description="Two-phase SPH-FD debris-flow and lahar runs from TOML configs.",
         parents=[common],
     )
-    sub = p.add_subparsers(dest="command", required=True, metavar="{run,validate,cases}")
+    sub = p.add_subparsers(dest="command", required=True,
+                           metavar="{run,validate,cases,ensemble}")  # fmt: skip
 
     def source(sp):
         sp.add_argument("config", nargs="?", type=Path, help="TOML run configuration")
@@ -107,6 +112,7 @@ def build_parser() -> argparse.ArgumentParser:
     val = sub.add_parser("validate", parents=[common], help="check a config without running")
     source(val)
     sub.add_parser("cases", parents=[common], help="list the built-in cases")
+    ensemble_parser(sub, common)
     return p
 
 
@@ -260,6 +266,8 @@ def main(argv=None) -> int:
             return _cmd_cases(args)
         if args.command == "validate":
             return _cmd_validate(args)
+        if args.command == "ensemble":
+            return ensemble_command(args, InputError)
         return _cmd_run(args, argv)
     except (ConfigError, InputError) as e:
         if debug:

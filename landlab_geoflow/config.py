@@ -331,7 +331,7 @@ def release_mode(cfg: RunConfig) -> str:
 def validate_release(cfg: RunConfig) -> str:
     """Check that ``[release]`` names exactly one consistent way; return its mode."""
     r = cfg["release"]
-    given = {k for k, v in r.items() if v is not None}
+    given = {k for k, v in r.items() if v is not None} - {"volume_scale"}
     thickness = r["thickness"]
     if not given:
         raise cfg.error("release", "missing: give a thickness raster, a mask or a polygon")

@@ -289,6 +289,7 @@ def prepare_inputs(cfg: RunConfig) -> Inputs:
             hs[inside] = r["thickness"] * r["solid_volume_fraction"]
             hw[inside] = r["thickness"] * (1.0 - r["solid_volume_fraction"])
         notes["release_area_m2"] = float(inside.sum() * area)
+    hs, hw = hs * r["volume_scale"], hw * r["volume_scale"]
     total = hs + hw
     on_nodata = (total > 0) & ~open_nodes
     hs[~open_nodes] = 0.0

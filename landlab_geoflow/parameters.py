@@ -172,6 +172,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "polygon": Key("path", doc="GeoJSON Polygon/MultiPolygon in the DEM's CRS"),
         "solid_volume": Key("volume", lo=0.0, doc="solid volume spread uniformly over the area"),
         "water_volume": Key("volume", lo=0.0, doc="water volume spread uniformly over the area"),
+        "volume_scale": Key(
+            "number", 1.0, lo=0.0, lo_open=True, doc="factor on every release thickness (volume)"
+        ),
     },
     "material": {
         "solid_density": _flow_key("density", "solid_density", doc="rho_s"),

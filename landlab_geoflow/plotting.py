@@ -266,3 +266,38 @@ def plot_fronts(runs: dict, levels, h0: float, path) -> Path:
         fig.savefig(tmp, dpi=110, format="png")
     plt.close(fig)
     return Path(path)
+
+
+def write_probability_map(z, prob, transform, path, title="", observed=None) -> Path:
+    """PNG of an exceedance-probability raster over the hillshade of DEM ``z``.
+
+    ``z`` and ``prob`` are north-first rasters (GeoTIFF order) on one grid with affine
+    ``transform``; cells where ``prob`` is 0 or NaN are left clear; ``observed``, a
+    boolean raster, is outlined in blue.
+    """
+    plt = _pyplot(force=False)
+    nrows, ncols = prob.shape
+    dx = abs(transform.a)
+    x0, y1 = transform.c, transform.f
+    ext = (x0, x0 + ncols * dx, y1 - nrows * dx, y1)
+    fig, ax = plt.subplots(figsize=(8, max(3.0, min(10.0, 8 * nrows / ncols + 1))), dpi=110)
+    shade = hillshade(np.flipud(z), dx)
+    shade = np.ma.masked_invalid(np.where(np.isfinite(np.flipud(z)), shade, np.nan))
+    ax.imshow(shade, origin="lower", extent=ext, cmap="gray", vmin=0, vmax=1)
+    p = np.ma.masked_where(~(np.nan_to_num(prob) > 0.0), prob)
+    if p.count():
+        im = ax.imshow(p, origin="upper", extent=ext, cmap="magma_r", vmin=0, vmax=1, alpha=0.85)
+        fig.colorbar(im, ax=ax, shrink=0.8, label="exceedance probability")
+    if observed is not None and observed.any() and not observed.all():
+        xs = x0 + (np.arange(ncols) + 0.5) * dx
+        ys = y1 - (np.arange(nrows) + 0.5) * dx
+        ax.contour(xs, ys, observed.astype(float), levels=[0.5], colors="blue", linewidths=1.0)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title, fontsize=9)
+    ax.ticklabel_format(useOffset=False, style="plain")
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png")
+    plt.close(fig)
+    return Path(path)
