@@ -103,9 +103,15 @@ def write_map(grid, georef, path, threshold=0.1, title="") -> Path:
                 if rel.any() and not rel.all():
                     ax.contour(xs, ys, rel.astype(float), levels=[0.5], colors=colour,
                                linewidths=0.8, linestyles="dashed")  # fmt: skip
+    return _save_map(plt, fig, ax, title + "\nmaximum depth; blue: final deposit; dashed: release",
+                     path)  # fmt: skip
+
+
+def _save_map(plt, fig, ax, title, path) -> Path:
+    """Axis labels in metres, the title, and the PNG written atomically."""
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    ax.set_title(title + "\nmaximum depth; blue: final deposit; dashed: release", fontsize=9)
+    ax.set_title(title, fontsize=9)
     ax.ticklabel_format(useOffset=False, style="plain")
     fig.tight_layout()
     with atomic_path(path) as tmp:
@@ -292,12 +298,4 @@ def write_probability_map(z, prob, transform, path, title="", observed=None) -> 
         xs = x0 + (np.arange(ncols) + 0.5) * dx
         ys = y1 - (np.arange(nrows) + 0.5) * dx
         ax.contour(xs, ys, observed.astype(float), levels=[0.5], colors="blue", linewidths=1.0)
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.set_title(title, fontsize=9)
-    ax.ticklabel_format(useOffset=False, style="plain")
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png")
-    plt.close(fig)
-    return Path(path)
+    return _save_map(plt, fig, ax, title, path)

@@ -304,3 +304,47 @@ def test_base_must_exist(tmp_path):
     with pytest.raises(ConfigError, match="did you mean 'colima'"):
         load_ensemble(p)
     assert Path(p).exists()
+
+
+def test_an_existing_scheduler_runs_the_same_ensemble(tiny, tmp_path):
+    """--scheduler: the same members and maps on a cluster started elsewhere."""
+    from distributed import LocalCluster
+
+    spec, res = tiny
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster:  # fmt: skip
+        other = run_ensemble(spec, tmp_path / "s", scheduler=cluster.scheduler_address,
+                             progress=False)  # fmt: skip
+    assert other.record["scheduler"] == cluster.scheduler_address
+    a, b = _maps(res.out), _maps(other.out)
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+
+
+def test_ctrl_c_keeps_finished_runs_and_the_same_command_goes_on(tmp_path):
+    import signal
+    import subprocess
+    import time
+
+    ens = _folder(tmp_path)
+    ens.write_text(ENSEMBLE.replace("n = 6", "n = 12"))
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "landlab_geoflow.cli", "ensemble", str(ens), "--out", str(out),
+           "--workers", "1"]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    t0 = time.time()
+    while time.time() - t0 < 120:
+        done = [p for p in out.glob("runs/*/run.json") if '"finished"' in p.read_text()]
+        if len(done) >= 2:
+            break
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert "run the same command to go on" in err
+    kept = {p.parent.name for p in out.glob("runs/*/run.json") if '"finished"' in p.read_text()}
+    assert 2 <= len(kept) < 12
+    assert json.loads((out / "ensemble.json").read_text())["status"] == "interrupted"
+    res = run_ensemble(load_ensemble(ens), out, workers=1, progress=False)
+    cached = {r["key"] for r in res.rows if r["cached"]}
+    assert kept <= cached and res.record["finished"] == 12
