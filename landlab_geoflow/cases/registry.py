@@ -11,7 +11,7 @@ True
 >>> case_config_path("popocatpetl")
 Traceback (most recent call last):
 ...
-KeyError: "unknown case 'popocatpetl'; did you mean 'popocatepetl'? (known: colima, popocatepetl)"
+KeyError: "unknown case 'popocatpetl'; did you mean 'popocatepetl'? (known: colima, msh_landslide, popocatepetl)"
 """
 
 from __future__ import annotations
