@@ -141,9 +141,10 @@ def test_same_seed_same_samples_and_workers_do_not_change_maps(tiny, tmp_path):
     spec, res = tiny
     again = load_ensemble(spec.path)
     assert again.samples(0) == spec.samples(0)
-    assert [r["key"] for r in sorted(res.rows, key=lambda r: r["index"])] == [
-        t["key"] for t in __import__("landlab_geoflow.ensemble.runner", fromlist=["x"])._members(
-            again, 0, None, tmp_path)]  # fmt: skip
+    from landlab_geoflow.ensemble.runner import _members
+
+    keys = [t["key"] for t in _members(again, 0, None, tmp_path, set())]
+    assert [r["key"] for r in sorted(res.rows, key=lambda r: r["index"])] == keys
     one = run_ensemble(again, tmp_path / "one", workers=1, progress=False)
     a, b = _maps(res.out), _maps(one.out)
     assert a.keys() == b.keys()
@@ -229,6 +230,15 @@ def test_calibration_finds_the_run_that_made_the_observation(tmp_path):
             "must exceed material.water_density",
         ),
         ("[samplng]\nn = 3\n", "samplng: unknown key; did you mean 'sampling'?"),
+        (
+            '[parameters."material.manning_n"]\ndistribution = "uniform"\nlow = -0.01\n'
+            "high = 0.05\n",
+            "low: -0.01 is outside the key's range",
+        ),
+        (
+            "[overrides]\nmaterial.basal_frction_angle = 3\n",
+            "overrides.material.basal_frction_angle: not a key",
+        ),
     ],
 )
 def test_bad_ensemble_files_get_one_line_and_nothing_is_written(tmp_path, capsys, extra,
@@ -345,6 +355,47 @@ def test_ctrl_c_keeps_finished_runs_and_the_same_command_goes_on(tmp_path):
     kept = {p.parent.name for p in out.glob("runs/*/run.json") if '"finished"' in p.read_text()}
     assert 2 <= len(kept) < 12
     assert json.loads((out / "ensemble.json").read_text())["status"] == "interrupted"
+    import csv
+
+    # the table lists the members the client took in before the interrupt (a member that
+    # finished on a worker a moment before may be on disk only)
+    listed = {r["key"] for r in csv.DictReader(open(out / "ensemble.csv"))}
+    assert listed <= kept
     res = run_ensemble(load_ensemble(ens), out, workers=1, progress=False)
     cached = {r["key"] for r in res.rows if r["cached"]}
     assert kept <= cached and res.record["finished"] == 12
+
+
+def test_seedless_files_sample_alike_and_overrides_may_be_dotted(tmp_path):
+    ens = _folder(tmp_path)
+    ens.write_text(ENSEMBLE.replace("seed = 3\n", "") + '\n[overrides]\nrun.end_time = "4 s"\n')
+    a, b = load_ensemble(ens), load_ensemble(ens)
+    assert a.seed == b.seed and a.samples(0) == b.samples(0)
+    assert a.overrides == {"run.end_time": "4 s"}
+    cfg = a.load_member(a.samples(0)[0])
+    assert cfg.get("run.end_time") == 4.0 and cfg.get("material.manning_n") == 0.02
+    ens.write_text(ENSEMBLE.replace('maximum_speed = ["1 m/s", "3 m/s"]', "maximum_speed = []"))
+    with pytest.raises(ConfigError, match="thresholds.maximum_speed: give at least one"):
+        load_ensemble(ens)
+
+
+def test_observed_on_another_grid_and_overwrite_of_a_foreign_folder(tmp_path):
+    import rasterio
+    from rasterio.transform import from_origin
+
+    ens = _folder(tmp_path)
+    prof = {"driver": "GTiff", "height": 5, "width": 5, "count": 1, "dtype": "float32",
+            "transform": from_origin(0.0, 10.0, 2.0, 2.0)}  # fmt: skip
+    with rasterio.open(tmp_path / "obs.tif", "w", **prof) as dst:
+        dst.write(np.ones((1, 5, 5), np.float32))
+    ens.write_text(ENSEMBLE + '\n[observed]\nfootprint = "obs.tif"\n')
+    with pytest.raises(ConfigError, match="observed.footprint: .* 5 x 5 cells"):
+        run_ensemble(load_ensemble(ens), tmp_path / "out", workers=1, progress=False)
+    assert not (tmp_path / "out").exists()
+    ens.write_text(ENSEMBLE)
+    (tmp_path / "keep").mkdir()
+    (tmp_path / "keep" / "precious.txt").write_text("x")
+    with pytest.raises(FileExistsError, match="not an ensemble folder"):
+        run_ensemble(load_ensemble(ens), tmp_path / "keep", overwrite=True, workers=1,
+                     progress=False)  # fmt: skip
+    assert (tmp_path / "keep" / "precious.txt").exists()

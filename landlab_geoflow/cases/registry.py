@@ -8,10 +8,10 @@ Examples
 --------
 >>> "popocatepetl" in builtin_cases()
 True
->>> case_config_path("popocatpetl")
+>>> case_config_path("popocatpetl")  # doctest: +ELLIPSIS
 Traceback (most recent call last):
 ...
-KeyError: "unknown case 'popocatpetl'; did you mean 'popocatepetl'? (known: colima, msh_landslide, popocatepetl)"
+KeyError: "unknown case 'popocatpetl'; did you mean 'popocatepetl'? (known: colima, ...)"
 """
 
 from __future__ import annotations

@@ -17,7 +17,7 @@ import json
 import time
 from pathlib import Path
 
-__all__ = ["finished", "run_member"]
+__all__ = ["finished", "record_failure", "run_member"]
 
 RUN_JSON = "run.json"
 
@@ -58,21 +58,20 @@ def run_member(task: dict) -> dict:
     except FlowFailure as e:
         out["error"] = f"run failed: {one_line(e)}"
         ctx = getattr(e, "context", None)
-        if ctx is not None:
-            try:
-                write_failed_run_folder(folder, e, ctx.cfg, ctx.inputs.georef, ctx.inputs.files,
-                                        command=cmd, overwrite=True)  # fmt: skip
-            except Exception:  # noqa: BLE001, S110 - the record below still tells the error
-                _write_error(folder, key, out["error"])
+        try:
+            write_failed_run_folder(folder, e, ctx.cfg, ctx.inputs.georef, ctx.inputs.files,
+                                    command=cmd, overwrite=True)  # fmt: skip
+        except Exception:  # noqa: BLE001 - without its context, the short record
+            record_failure(folder, key, out["error"])
     except Exception as e:  # noqa: BLE001 - one member's error must not stop the others
         out["error"] = f"{type(e).__name__}: {one_line(e)}"
-        _write_error(folder, key, out["error"])
+        record_failure(folder, key, out["error"])
     out["wall_s"] = time.perf_counter() - t0
     return out
 
 
-def _write_error(folder: Path, key: str, error: str):
-    """A ``run.json`` saying the member failed (written atomically)."""
+def record_failure(folder: Path, key: str, error: str):
+    """A ``run.json`` saying the member failed, with its error (written atomically)."""
     import os
 
     try:

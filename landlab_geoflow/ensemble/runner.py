@@ -29,8 +29,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ..config import one_line
 from .aggregate import ExceedanceCounter, depth_statistics, read_raster
-from .member import finished, run_member
+from .member import finished, record_failure, run_member
 from .skill import observed_impact, roc_auc, run_skill
 from .spec import EnsembleSpec, member_key, threshold_label
 
@@ -38,6 +39,7 @@ __all__ = ["EnsembleResult", "run_ensemble"]
 
 ENSEMBLE_JSON_FORMAT = 1
 MAP_INTERVAL_S = 30.0
+CSV_INTERVAL_S = 2.0
 SUMMARY_COLUMNS = (
     "runout_m", "released_solid_volume_m3", "released_water_volume_m3", "final_solid_volume_m3",
     "final_water_volume_m3", "outflow_solid_volume_m3", "outflow_water_volume_m3",
@@ -79,7 +81,13 @@ def _client(workers, scheduler):
 
 def _prepare_out(spec: EnsembleSpec, out: Path, overwrite: bool):
     doc = out / "ensemble.json"
+    mine = doc.is_file() or (out.is_dir() and not any(out.iterdir()))
+    if out.exists() and not out.is_dir():
+        raise FileExistsError(f"{out} is a file")
     if out.exists() and overwrite:
+        if not mine:  # --overwrite removes an ensemble folder, never anything else
+            raise FileExistsError(f"{out} is not an ensemble folder (no ensemble.json); "
+                                  "--overwrite removes ensemble folders only")  # fmt: skip
         shutil.rmtree(out)
     elif doc.is_file():
         try:
@@ -92,7 +100,7 @@ def _prepare_out(spec: EnsembleSpec, out: Path, overwrite: bool):
                 "parameters or overrides); use --overwrite or another --out"
             )
     elif out.exists() and any(p for p in out.iterdir() if p.name != "runs"):
-        raise FileExistsError(f"{out} exists and is not an ensemble folder; use --overwrite")
+        raise FileExistsError(f"{out} exists and is not an ensemble folder; give another --out")
     (out / "runs").mkdir(parents=True, exist_ok=True)
 
 
@@ -102,44 +110,50 @@ def _write_atomic(path: Path, text: str):
     os.replace(tmp, path)
 
 
+def _ordered(rows):
+    return sorted(rows, key=lambda r: (r["round"], r["index"]))
+
+
 def _write_csv(path: Path, rows: list, params: list):
-    if not rows:
-        return
     cols = ["round", "index", "key", "status", "attempts", "cached", *params,
             *SUMMARY_COLUMNS, "iou", "tpr", "fpr", "error"]  # fmt: skip
     tmp = path.with_name(f".{path.name}.tmp")
     with open(tmp, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=cols, extrasaction="ignore")
         w.writeheader()
-        for r in sorted(rows, key=lambda r: (r["round"], r["index"])):
+        for r in _ordered(rows):
             w.writerow({k: r.get(k, "") for k in cols})
     os.replace(tmp, path)
 
 
 class _Progress:
-    """A bar over the members of a round (done, failed, running, ETA); off a terminal, none."""
+    """A bar over the members of a round (done, failed, running, queued, ETA); off a
+    terminal, none."""
 
-    def __init__(self, total, desc, enabled):
+    def __init__(self, total, desc, enabled, workers):
         from tqdm.auto import tqdm
 
         on = sys.stderr.isatty() if enabled is None else enabled
         self.bar = tqdm(total=total, desc=desc, unit="run", disable=not on, file=sys.stderr,
                         dynamic_ncols=True)  # fmt: skip
         self.done = self.failed = 0
+        self.workers = workers
 
-    def update(self, status, running):
+    def update(self, status, pending):
         self.done += status == "finished"
         self.failed += status == "failed"
-        self.bar.set_postfix(done=self.done, failed=self.failed, running=running, refresh=False)
+        running = min(pending, self.workers)
+        self.bar.set_postfix(done=self.done, failed=self.failed, running=running,
+                             queued=pending - running, refresh=False)  # fmt: skip
         self.bar.update(1)
 
     def close(self):
         self.bar.close()
 
 
-def _members(spec, round_, centre, out):
-    """The round's tasks, one per distinct key (sample order kept)."""
-    tasks, seen = [], set()
+def _members(spec, round_, centre, out, seen):
+    """The round's tasks, one per key not in ``seen`` (sample order kept; ``seen`` grows)."""
+    tasks = []
     for i, values in enumerate(spec.samples(round_, centre)):
         cfg = spec.load_member(values)
         key = member_key(cfg)
@@ -164,23 +178,20 @@ def _row(task, rec, attempts, cached):
     return row
 
 
-def _run_round(client, spec, tasks, member, on_done, progress, desc):
-    """Run ``tasks`` (cached ones first); ``on_done(task, row)`` for each; the rows."""
+def _run_round(client, spec, tasks, member, on_done, progress, desc, workers):
+    """Run ``tasks`` (finished ones are taken from disk); ``on_done(task, row)`` for each."""
     from distributed import as_completed
 
-    rows, todo, pending = [], [], {}
-    bar = _Progress(len(tasks), desc, progress)
+    todo, pending = [], {}
+    bar = _Progress(len(tasks), desc, progress, workers)
     try:
         for t in tasks:
             res = finished(t["folder"])
             if res is not None and res.get("ensemble_key") == t["key"]:
-                rows.append(_row(t, {"status": "finished", "summary": res}, 0, True))
-                on_done(t, rows[-1])
+                on_done(t, _row(t, {"status": "finished", "summary": res}, 0, True))
                 bar.update("finished", 0)
             else:
                 todo.append(t)
-        if not todo:
-            return rows
         for t in todo:
             pending[client.submit(member, t, pure=False)] = (t, 1)
         ac = as_completed(list(pending))
@@ -190,14 +201,15 @@ def _run_round(client, spec, tasks, member, on_done, progress, desc):
                 rec = fut.result()
             except Exception as e:  # noqa: BLE001 - a lost worker is that member's failure
                 rec = {"key": t["key"], "status": "failed",
-                       "error": f"{type(e).__name__}: {' '.join(str(e).split())}"}  # fmt: skip
+                       "error": f"{type(e).__name__}: {one_line(e)}"}  # fmt: skip
             if rec["status"] != "finished" and attempt <= spec.retries:
                 nxt = client.submit(member, t, pure=False)
                 pending[nxt] = (t, attempt + 1)
                 ac.add(nxt)
                 continue
-            rows.append(_row(t, rec, attempt, False))
-            on_done(t, rows[-1])
+            if rec["status"] != "finished" and finished(t["folder"]) is None:
+                record_failure(Path(t["folder"]), t["key"], rec["error"])
+            on_done(t, _row(t, rec, attempt, False))
             bar.update(rec["status"], len(pending))
     except BaseException:
         for fut in list(pending):
@@ -205,7 +217,25 @@ def _run_round(client, spec, tasks, member, on_done, progress, desc):
         raise
     finally:
         bar.close()
-    return rows
+
+
+def _observed_on_grid(spec: EnsembleSpec):
+    """The observed impact on the base run's grid, and that run's inputs (ConfigError if
+    the observed raster is on another grid: found before anything runs)."""
+    from ..config import ConfigError
+    from ..model_inputs import prepare_inputs
+
+    inputs = prepare_inputs(spec.load_member({}))
+    geo = inputs.georef
+    profile = {"height": geo.shape[0], "width": geo.shape[1], "transform": geo.transform}
+    impact = None
+    if spec.observed is not None:
+        try:
+            impact = observed_impact(spec.observed, profile)
+        except (ValueError, OSError) as e:
+            where = f"{spec.path}: observed.{spec.observed.kind}"
+            raise ConfigError(f"{where}: {one_line(e)}") from None
+    return impact, inputs
 
 
 def run_ensemble(spec: EnsembleSpec, out=None, *, workers=None, scheduler=None, overwrite=False,
@@ -219,126 +249,134 @@ def run_ensemble(spec: EnsembleSpec, out=None, *, workers=None, scheduler=None, 
     scheduler : str, optional
         Address of a running dask scheduler to use instead of a local cluster.
     overwrite : bool
-        Remove ``out`` first (else finished runs there are reused).
+        Remove the ensemble folder ``out`` first (else finished runs there are reused).
     progress : bool or None
         Progress bar on stderr (None: only on a terminal).
     refine : int, optional
         Refinement rounds (default: the file's ``refine.rounds``).
     member : callable
         What runs one member (default :func:`~landlab_geoflow.ensemble.member.run_member`).
+
+    Raises
+    ------
+    ConfigError
+        An observed raster on another grid than the runs' (before anything is written).
+    FileExistsError
+        ``out`` holds another ensemble, or is not an ensemble folder.
     """
     t0 = time.perf_counter()
     out = Path(out if out is not None else Path("ensembles") / spec.name).resolve()
-    _prepare_out(spec, out, overwrite)
     rounds = spec.refine_rounds if refine is None else int(refine)
     if rounds and spec.observed is None:
         raise ValueError("refinement needs an [observed] event in the ensemble file")
+    impact, inputs = _observed_on_grid(spec)
     params = [p.key for p in spec.parameters]
     thresholds = {f: list(v) for f, v in spec.thresholds.items()}
     obs = spec.observed
     if obs is not None and obs.field_threshold not in thresholds[obs.field]:
         thresholds[obs.field] = sorted(thresholds[obs.field] + [obs.field_threshold])
+    client, cluster = _client(workers, scheduler)
+    try:
+        _prepare_out(spec, out, overwrite)
+    except BaseException:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+        raise
     counter = ExceedanceCounter(thresholds)
     prob_dir = out / "probability"
-    state = {"last_maps": 0.0, "impact": None}
-    all_rows: list = []
+    clock = {"maps": 0.0, "csv": 0.0}
+    rows: list = []
     record = {"format": ENSEMBLE_JSON_FORMAT, "status": "running", "fingerprint":
               spec.fingerprint(), "ensemble": spec.to_dict(), "versions": _versions()}  # fmt: skip
     _write_atomic(out / "ensemble.json", json.dumps(record, indent=1, default=str))
 
-    def score(row):
-        if obs is None or row["status"] != "finished":
-            return
-        if state["impact"] is None:
-            state["impact"] = observed_impact(obs, counter.profile or _profile(out, row["key"]))
-        row.update(run_skill(out / "runs" / row["key"], obs, state["impact"]))
-
     def on_done(task, row):
         if row["status"] == "finished":
-            if task["round"] == 0:
-                counter.add(task["folder"])
-                if time.perf_counter() - state["last_maps"] > MAP_INTERVAL_S:
-                    counter.write(prob_dir, threshold_label)
-                    state["last_maps"] = time.perf_counter()
-            score(row)
-        _write_csv(out / "ensemble.csv", all_rows + [row], params)
+            try:  # a member whose rasters cannot be read is that member's failure
+                folder = Path(task["folder"])
+                skill = None if obs is None else run_skill(folder, obs, impact)
+                if task["round"] == 0:
+                    counter.add(folder)
+                row.update(skill or {})
+            except (OSError, ValueError) as e:
+                row.update(status="failed", error=f"aggregation: {one_line(e)}")
+        rows.append(row)
+        now = time.perf_counter()
+        if task["round"] == 0 and now - clock["maps"] > MAP_INTERVAL_S and counter.members:
+            counter.write(prob_dir, threshold_label)
+            clock["maps"] = now
+        if now - clock["csv"] > CSV_INTERVAL_S:
+            _write_csv(out / "ensemble.csv", rows, params)
+            clock["csv"] = now
 
-    client, cluster = _client(workers, scheduler)
     n_workers = len(client.scheduler_info()["workers"])
-    maps, best, auc = [], None, None
+    maps, best, auc, seen = [], None, None, set()
     try:
-        rows0 = _run_round(client, spec, _members(spec, 0, None, out), member, on_done,
-                           progress, f"{spec.name}")  # fmt: skip
-        all_rows.extend(rows0)
+        _run_round(client, spec, _members(spec, 0, None, out, seen), member, on_done, progress,
+                   spec.name, n_workers)  # fmt: skip
         maps = counter.write(prob_dir, threshold_label)
-        ok = [r for r in sorted(rows0, key=lambda r: r["index"]) if r["status"] == "finished"]
+        ok = [r for r in _ordered(rows) if r["status"] == "finished"]
         maps += depth_statistics([out / "runs" / r["key"] for r in ok], prob_dir)
         if obs is not None and ok:
             prob = counter.probability(obs.field, obs.field_threshold)
-            auc = roc_auc(prob, state["impact"], np.isfinite(prob))
-        best = _best(all_rows)
+            auc = roc_auc(prob, impact, np.isfinite(prob))
+        best = _best(rows)
         for r in range(1, rounds + 1):
             if best is None:
                 break
             centre = {k: best[k] for k in params}
-            rows = _run_round(client, spec, _members(spec, r, centre, out), member, on_done,
-                              progress, f"{spec.name} round {r}")  # fmt: skip
-            all_rows.extend(rows)
-            best = _best(all_rows)
+            _run_round(client, spec, _members(spec, r, centre, out, seen), member, on_done,
+                       progress, f"{spec.name} round {r}", n_workers)  # fmt: skip
+            best = _best(rows)
         if counter.members:
-            maps.append(_png(spec, counter, out, state["impact"]))
+            maps.append(_png(spec, counter, out, impact, inputs))
     except BaseException:
         record["status"] = "interrupted"
-        _write_csv(out / "ensemble.csv", all_rows, params)
+        _write_csv(out / "ensemble.csv", rows, params)
         _write_atomic(out / "ensemble.json", json.dumps(record, indent=1, default=str))
         raise
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
-    _write_csv(out / "ensemble.csv", all_rows, params)
+    rows = _ordered(rows)
+    _write_csv(out / "ensemble.csv", rows, params)
     wall = time.perf_counter() - t0
-    done = [r for r in all_rows if r["status"] == "finished"]
+    done = [r for r in rows if r["status"] == "finished"]
+    run_s = [float(r["wall_time_s"]) for r in done if r.get("wall_time_s") not in ("", None)]
     record.update(
         status="finished", workers=n_workers, scheduler=scheduler or "local",
-        members=len(all_rows), finished=len(done), failed=len(all_rows) - len(done),
+        members=len(rows), finished=len(done), failed=len(rows) - len(done),
         runs_in_maps=counter.members, maps=[str(p.relative_to(out)) for p in maps],
         samples=[{"round": r["round"], "index": r["index"], "key": r["key"],
-                  "values": {k: r[k] for k in params}} for r in all_rows],
-        timings={"wall_s": wall, "mean_run_s": float(np.mean([float(r["wall_time_s"])
-                                                              for r in done])) if done else None},
+                  "values": {k: r[k] for k in params}} for r in rows],
+        timings={"wall_s": wall, "mean_run_s": float(np.mean(run_s)) if run_s else None},
         calibration=None if obs is None else {"best": best, "roc_auc": auc,
                                               "score": "iou", "rounds": rounds},
     )  # fmt: skip
     _write_atomic(out / "ensemble.json", json.dumps(record, indent=1, default=str))
-    return EnsembleResult(out, all_rows, maps, n_workers, wall, best, auc, record)
-
-
-def _profile(out, key):
-    return read_raster(out / "runs" / key / "maximum_depth.tif")[1]
+    return EnsembleResult(out, rows, maps, n_workers, wall, best, auc, record)
 
 
 def _best(rows):
-    scored = [r for r in rows if r["status"] == "finished" and r.get("iou") is not None
-              and "iou" in r]  # fmt: skip
+    scored = [r for r in rows if r["status"] == "finished" and "iou" in r]
     if not scored:
         return None
     return dict(max(scored, key=lambda r: (r["iou"], -r["round"], -r["index"])))
 
 
-def _png(spec, counter, out, impact):
+def _png(spec, counter, out, impact, inputs):
     """``probability.png``: the middle depth threshold's map over the DEM's hillshade."""
     from landlab import NodeStatus
 
-    from ..model_inputs import prepare_inputs
     from ..plotting import write_probability_map
 
-    inputs = prepare_inputs(spec.load_member({}))
     g = inputs.grid
     z = np.array(g.at_node["topographic__elevation"], float)
     z[g.status_at_node == NodeStatus.CLOSED] = np.nan
     z = np.flipud(z.reshape(g.shape))
-    vals = counter.thresholds["maximum_depth"]
+    vals = spec.thresholds["maximum_depth"]
     t = vals[len(vals) // 2]
     prob = counter.probability("maximum_depth", t)
     title = (f"{spec.name}: P(maximum depth > {t:g} m), {counter.members} runs"

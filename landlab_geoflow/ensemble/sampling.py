@@ -13,10 +13,10 @@ cumulative distribution function, so every design works with every distribution:
 * ``one_at_a_time``: every parameter in turn over ``n`` levels with the others at
   their medians (``d n`` points).
 
-Distributions (values in SI units): ``uniform(low, high)``, ``loguniform(low, high)``,
+Distributions: ``uniform(low, high)``, ``loguniform(low, high)``,
 ``normal(mean, sd)`` and ``lognormal(median, sigma)`` (``sigma`` of the natural
 logarithm), both optionally truncated to ``[low, high]``, and ``choice(values)``
-(equal probabilities).
+(equal probabilities); values in the config keys' canonical units (degrees for angles).
 
 Examples
 --------
@@ -58,7 +58,7 @@ DISTRIBUTIONS = {
 
 @dataclass(frozen=True)
 class Distribution:
-    """One parameter's distribution (arguments in SI units)."""
+    """One parameter's distribution (arguments in the key's canonical unit)."""
 
     kind: str
     low: float | None = None

@@ -8,7 +8,7 @@ An ensemble file is TOML::
     [sampling]
     method = "latin_hypercube"      # sobol | grid | one_at_a_time
     n = 30
-    seed = 1
+    seed = 1                        # default: one derived from base, sampling, parameters
 
     [parameters."material.basal_friction_angle"]
     distribution = "uniform"
@@ -81,7 +81,7 @@ def threshold_label(field_name: str, value: float) -> str:
     ('maximum_impact_pressure_gt_30kPa', 'maximum_depth_gt_0.1m')
     """
     unit, f = _LABEL_UNITS[DEFAULT_THRESHOLDS[field_name][0]]
-    return f"{field_name}_gt_{value * f:g}{unit}"
+    return f"{field_name}_gt_{value * f:.10g}{unit}"
 
 
 @dataclass(frozen=True)
@@ -132,10 +132,11 @@ class EnsembleSpec:
         return ConfigError(f"{self.path}: {where}: {why}")
 
     def member_overrides(self, values: dict) -> dict:
-        """The ``--set`` overrides of one member: ``[overrides]``, ``values`` and, for
-        peak outputs, no snapshots or map."""
+        """The ``--set`` overrides of one member: ``[overrides]``, ``values``, GeoTIFFs on
+        and, for peak outputs, no snapshots or map."""
         over = dict(self.overrides)
         over.update(values)
+        over["output.geotiffs"] = True  # the maps are made of the members' GeoTIFFs
         if self.outputs == "peak":
             over.update({"output.netcdf": False, "output.map": False})
         return over
@@ -244,7 +245,11 @@ def _parameter(spec_path, key, body) -> Parameter:
     where = f'parameters."{key}"'
     sec, _, name = key.rpartition(".")
     if sec not in SCHEMA or not sec or name not in SCHEMA[sec]:
-        raise ConfigError(f"{spec_path}: {where}: not a key of the run config (docs/cli.md)")
+        hint = ""
+        if key in SCHEMA and isinstance(body, dict) and "distribution" not in body:
+            hint = ' (quote the dotted key: [parameters."section.key"])'
+        raise ConfigError(f"{spec_path}: {where}: not a key of the run config (docs/cli.md)"
+                          f"{hint}")  # fmt: skip
     k = SCHEMA[sec][name]
     if k.kind in _NOT_NUMERIC:
         raise ConfigError(f"{spec_path}: {where}: a {k.kind} key cannot be sampled (numbers only)")
@@ -277,6 +282,17 @@ def _parameter(spec_path, key, body) -> Parameter:
         else:
             args[a] = _quantity(spec_path, f"{where}.{a}", body[a], dim)
     low, high = args.get("low"), args.get("high")
+    for a, v in [(a, args[a]) for a in ("low", "high") if a in args] + [
+        (f"values[{i}]", v) for i, v in enumerate(args.get("values", ()))
+    ]:
+        bad_lo = k.lo is not None and (v <= k.lo if k.lo_open else v < k.lo)
+        bad_hi = k.hi is not None and (v >= k.hi if k.hi_open else v > k.hi)
+        if bad_lo or bad_hi:
+            lo_s = "-inf" if k.lo is None else f"{k.lo:g}"
+            hi_s = "inf" if k.hi is None else f"{k.hi:g}"
+            raise ConfigError(f"{spec_path}: {where}.{a}: {v:g} is outside the key's range "
+                              f"{'(' if k.lo_open else '['}{lo_s}, {hi_s}"
+                              f"{')' if k.hi_open else ']'}")  # fmt: skip
     if low is not None and high is not None and not low < high:
         raise ConfigError(f"{spec_path}: {where}: needs low < high, got {low:g} >= {high:g}")
     for a in ("sd", "sigma", "median"):
@@ -310,6 +326,8 @@ def _thresholds(spec_path, raw) -> dict:
         vals = table.get(fld, default)
         if not isinstance(vals, list):
             raise ConfigError(f"{spec_path}: thresholds.{fld}: expected a list")
+        if not vals:
+            raise ConfigError(f"{spec_path}: thresholds.{fld}: give at least one threshold")
         xs = [_quantity(spec_path, f"thresholds.{fld}[{i}]", v, dim) for i, v in enumerate(vals)]
         if any(x < 0.0 for x in xs):
             raise ConfigError(f"{spec_path}: thresholds.{fld}: thresholds must be >= 0")
@@ -348,6 +366,22 @@ def _observed(spec_path, raw) -> Observed | None:
                      if fld == "maximum_depth" else t.get("field_threshold", 0.0),
                      DEFAULT_THRESHOLDS[fld][0])  # fmt: skip
     return Observed(p.resolve(), kind, thr, fld, fthr)
+
+
+def _flatten(spec_path, table, prefix="") -> dict:
+    """``[overrides]`` as ``"section.key" -> value``, whether the keys are quoted
+    (``"material.basal_friction_angle" = ...``) or TOML dotted (nested tables)."""
+    out = {}
+    for k, v in table.items():
+        dotted = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(_flatten(spec_path, v, f"{dotted}."))
+        else:
+            sec, _, name = dotted.rpartition(".")
+            if sec not in SCHEMA or name not in SCHEMA.get(sec, {}):
+                raise ConfigError(f"{spec_path}: overrides.{dotted}: not a key of the run config")
+            out[dotted] = v
+    return out
 
 
 def _base(spec_path, raw):
@@ -404,11 +438,15 @@ def load_ensemble(path, *, check_members: bool = True) -> EnsembleSpec:
     seed = sampling.get("seed")
     if seed is not None:
         seed = _int(spec_path, "sampling.seed", seed, 0)
+    else:  # the same file gives the same samples: a seed from what decides them
+        text = json.dumps({k: raw.get(k) for k in ("base", "sampling", "parameters")},
+                          sort_keys=True, default=str)  # fmt: skip
+        seed = int(hashlib.sha256(text.encode()).hexdigest()[:8], 16)
     params_t = _table(spec_path, raw, "parameters")
     if not params_t:
         raise ConfigError(f"{spec_path}: parameters: give at least one sampled parameter")
     params = [_parameter(spec_path, k, v) for k, v in params_t.items()]
-    overrides = dict(_table(spec_path, raw, "overrides"))
+    overrides = _flatten(spec_path, _table(spec_path, raw, "overrides"))
     runs = _table(spec_path, raw, "runs")
     _unknown(spec_path, "runs.", runs, {"retries", "outputs"})
     outputs = runs.get("outputs", "peak")
