@@ -381,11 +381,11 @@ def test_seedless_files_sample_alike_and_overrides_may_be_dotted(tmp_path):
 
 def test_observed_on_another_grid_and_overwrite_of_a_foreign_folder(tmp_path):
     import rasterio
-    from rasterio.transform import from_origin
+    from affine import Affine
 
     ens = _folder(tmp_path)
     prof = {"driver": "GTiff", "height": 5, "width": 5, "count": 1, "dtype": "float32",
-            "transform": from_origin(0.0, 10.0, 2.0, 2.0)}  # fmt: skip
+            "transform": Affine(2.0, 0.0, 0.0, 0.0, -2.0, 10.0)}  # fmt: skip
     with rasterio.open(tmp_path / "obs.tif", "w", **prof) as dst:
         dst.write(np.ones((1, 5, 5), np.float32))
     ens.write_text(ENSEMBLE + '\n[observed]\nfootprint = "obs.tif"\n')
