@@ -131,7 +131,7 @@ class _Progress:
     terminal, none."""
 
     def __init__(self, total, desc, enabled, workers):
-        from tqdm.auto import tqdm
+        from tqdm import tqdm
 
         on = sys.stderr.isatty() if enabled is None else enabled
         self.bar = tqdm(total=total, desc=desc, unit="run", disable=not on, file=sys.stderr,
