@@ -162,6 +162,8 @@ def test_injected_failure_is_isolated_and_reported(tmp_path):
     bad = [r for r in res.rows if r["status"] == "failed"]
     assert [r["index"] for r in bad] == [2]
     assert bad[0]["attempts"] == 2 and "injected failure" in bad[0]["error"]
+    doc = json.loads((res.out / "runs" / bad[0]["key"] / "run.json").read_text())
+    assert doc["status"] == "failed" and "injected failure" in doc["error"]
     assert res.record["finished"] == 5 and res.record["runs_in_maps"] == 5
     p = res.probability(threshold_label("maximum_depth", 0.05))
     assert set(np.round(np.unique(p[np.isfinite(p)]) * 5, 5)) <= {0.0, 1.0, 2.0, 3.0, 4.0, 5.0}

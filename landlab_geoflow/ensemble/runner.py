@@ -207,7 +207,8 @@ def _run_round(client, spec, tasks, member, on_done, progress, desc, workers):
                 pending[nxt] = (t, attempt + 1)
                 ac.add(nxt)
                 continue
-            if rec["status"] != "finished" and finished(t["folder"]) is None:
+            if rec["status"] != "finished" and not (Path(t["folder"]) / "run.json").is_file():
+                # no record from the member itself (it raised, or its worker was lost)
                 record_failure(Path(t["folder"]), t["key"], rec["error"])
             on_done(t, _row(t, rec, attempt, False))
             bar.update(rec["status"], len(pending))
