@@ -9,9 +9,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-pytest.importorskip("distributed")
-
 from geoflow_fixtures import CONFIG, write_inputs  # noqa: E402
 
 from landlab_geoflow.cli import main  # noqa: E402

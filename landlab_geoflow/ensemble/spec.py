@@ -48,7 +48,7 @@ import hashlib
 import json
 import math
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -126,7 +126,6 @@ class EnsembleSpec:
     refine_n: int = 8
     refine_fraction: float = 0.5
     description: str = ""
-    raw: dict = field(default_factory=dict)
 
     def error(self, where: str, why: str) -> ConfigError:
         return ConfigError(f"{self.path}: {where}: {why}")
@@ -402,11 +401,11 @@ def _base(spec_path, raw):
     return base, p.resolve(), False
 
 
-def load_ensemble(path, *, check_members: bool = True) -> EnsembleSpec:
+def load_ensemble(path) -> EnsembleSpec:
     """Read and check an ensemble file (module docstring).
 
-    ``check_members``: load every member's run config of the first round, so that a
-    sampled value the run config refuses is an error here, before anything runs.
+    Every member's run config of the first round is loaded here, so that a sampled
+    value the run config refuses is an error before anything runs.
 
     Raises
     ------
@@ -468,7 +467,7 @@ def load_ensemble(path, *, check_members: bool = True) -> EnsembleSpec:
         observed=_observed(spec_path, raw),
         refine_rounds=_int(spec_path, "refine.rounds", refine.get("rounds", 0), 0),
         refine_n=_int(spec_path, "refine.n", refine.get("n", 8), 2), refine_fraction=float(frac),
-        description=str(raw.get("description", "")), raw=raw,
+        description=str(raw.get("description", "")),
     )  # fmt: skip
     if spec.refine_rounds and spec.observed is None:
         raise ConfigError(f"{spec_path}: refine.rounds: refinement needs an [observed] event")
@@ -476,13 +475,12 @@ def load_ensemble(path, *, check_members: bool = True) -> EnsembleSpec:
         spec.load_member({})
     except ConfigError as e:
         raise ConfigError(f"{spec_path}: base {base} with [overrides]: {e}") from None
-    if check_members:
-        for i, values in enumerate(spec.samples(0)):
-            try:
-                spec.load_member(values)
-            except ConfigError as e:
-                shown = ", ".join(f"{k} = {v:.6g}" for k, v in values.items())
-                raise ConfigError(f"{spec_path}: member {i} ({shown}): {e}") from None
+    for i, values in enumerate(spec.samples(0)):
+        try:
+            spec.load_member(values)
+        except ConfigError as e:
+            shown = ", ".join(f"{k} = {v:.6g}" for k, v in values.items())
+            raise ConfigError(f"{spec_path}: member {i} ({shown}): {e}") from None
     return spec
 
 
