@@ -182,7 +182,11 @@ def _convert(cfg_path, sec, key, spec: Key, value, base: Path, check_files: bool
             where = " (bundled data: needs a source checkout)" if base == repository_root() else ""
             raise err(f"file not found: {p}{where}")
         return p
-    if kind == "thickness" and isinstance(value, str) and not QUANTITY.match(value):
+    if (
+        (kind == "thickness" or spec.raster)
+        and isinstance(value, str)
+        and not QUANTITY.match(value)
+    ):
         return _convert(cfg_path, sec, key, Key("path"), value, base, check_files)
     if kind == "bounds":
         try:

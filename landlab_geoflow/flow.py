@@ -17,13 +17,14 @@ from landlab import Component, RasterModelGrid
 
 from .citation import CITATION
 from .failures import FlowFailure
+from .node_parameters import NodeMap, node_parameter
 from .particles import RELEASE_SOLID, RELEASE_WATER, seed_particles
 from .solver.domain import Domain
 from .solver.grid_output import OUTPUT_FIELDS, GridOutput, sample_points
 from .solver.integrator import make_integrator
 from .solver.interphase import Interphase, drag_permeability
 from .solver.neighbour_lists import NeighbourLists
-from .solver.parameters import ClosureMode, FlowParameters
+from .solver.parameters import SPATIAL, ClosureMode, FlowParameters, check_map
 from .solver.stage import Stage, StageEvaluator, closure_report
 from .solver.state import ReadOnlyParticles, TwoPhaseState
 from .solver.time_step import time_step_limiter
@@ -33,12 +34,17 @@ __all__ = ["SPHTwoPhaseFlow"]
 
 
 def _settable(name, doc):
-    """A parameter property, validated and applied from the next step on when set."""
+    """A parameter property, validated and applied from the next step on when set; a
+    parameter given per node reads as its node array (the field itself when named)."""
+
+    def getter(self):
+        v = getattr(self._params, name)
+        return v.values if isinstance(v, NodeMap) else v
 
     def setter(self, value):
         self._set_parameter(name, value)
 
-    return property(lambda self: getattr(self._params, name), setter, doc=doc)
+    return property(getter, setter, doc=doc)
 
 
 def _read_only(name, doc):
@@ -77,14 +83,20 @@ class SPHTwoPhaseFlow(Component):
         the domain periodic in x (y) with period ``ncols * dx`` (``nrows * dy``).
     solid_density, water_density : float
         Intrinsic densities (kg/m3), ``solid_density > water_density > 0``.
-    basal_friction_angle : float
+    basal_friction_angle : float, str or array_like
         Basal friction angle of the solid (degrees, in [0, 90)).
-    turbulence_coefficient : float or None
-        Voellmy xi (m/s2); None (default) switches the turbulent term off.
-    manning_n : float
-        Manning coefficient of the water phase (s m^-1/3).
-    terminal_velocity : float
-        V_T in the drag law (m/s).
+    turbulence_coefficient : float, str, array_like or None
+        Voellmy xi (m/s2, > 0); None (default) switches the turbulent term off.
+    manning_n : float, str or array_like
+        Manning coefficient of the water phase (s m^-1/3, >= 0).
+    terminal_velocity : float, str or array_like
+        V_T in the drag law (m/s, > 0).
+
+        These four take a number, the name of a node field or one value per node
+        (Landlab's "float, field name or array"): each particle then reads the
+        bilinear interpolation of the map over its cell at every evaluation (closed
+        nodes are never read; a field named here is followed when a coupled model
+        changes it). Every open node must hold a value in the parameter's range.
     drag_exponent : float
         Exponent m of the drag law (1 or 2 in the paper).
     particle_spacing : float, optional
@@ -242,10 +254,10 @@ class SPHTwoPhaseFlow(Component):
         self._params = FlowParameters(
             solid_density=solid_density,
             water_density=water_density,
-            basal_friction_angle=basal_friction_angle,
-            turbulence_coefficient=turbulence_coefficient,
-            manning_n=manning_n,
-            terminal_velocity=terminal_velocity,
+            basal_friction_angle=self._spatial("basal_friction_angle", basal_friction_angle),
+            turbulence_coefficient=self._spatial("turbulence_coefficient", turbulence_coefficient),
+            manning_n=self._spatial("manning_n", manning_n),
+            terminal_velocity=self._spatial("terminal_velocity", terminal_velocity),
             drag_exponent=drag_exponent,
             particle_spacing=grid.dx if particle_spacing is None else particle_spacing,
             smoothing_ratio=smoothing_ratio,
@@ -301,20 +313,33 @@ class SPHTwoPhaseFlow(Component):
         """The validated parameters the flow runs with (frozen; see the setters)."""
         return self._params
 
+    def _spatial(self, name, value):
+        """A spatial parameter as a float or a validated NodeMap on the grid."""
+        if value is None and name == "turbulence_coefficient":
+            return None
+        v = node_parameter(self._grid, name, value)
+        return check_map(self._grid, name, v) if isinstance(v, NodeMap) else v
+
     def _set_parameter(self, name, value):
+        if name in SPATIAL:
+            value = self._spatial(name, value)
         self._params = self._params.replace(**{name: value})
         self._build_rooms(self._output)
         self._stale = True
 
     basal_friction_angle = _settable(
         "basal_friction_angle",
-        "Basal friction angle of the solid (degrees, in [0, 90)); settable between steps.",
+        "Basal friction angle of the solid (degrees, in [0, 90)): a number or a node array;"
+        " settable between steps (number, field name or array).",
     )
     manning_n = _settable(
-        "manning_n", "Manning coefficient of the water (s m^-1/3, >= 0); settable between steps."
+        "manning_n",
+        "Manning coefficient of the water (s m^-1/3, >= 0): a number or a node array;"
+        " settable between steps (number, field name or array).",
     )
     turbulence_coefficient = _settable(
-        "turbulence_coefficient", "Voellmy xi (m/s2) or None (off); settable between steps."
+        "turbulence_coefficient",
+        "Voellmy xi (m/s2), a node array, or None (off); settable between steps.",
     )
     cfl = _settable(
         "cfl", "Courant number of :meth:`calc_time_step` (in (0, 1]); settable between steps."
@@ -342,15 +367,18 @@ class SPHTwoPhaseFlow(Component):
     gravity = _read_only("gravity", "Gravitational acceleration g (m/s2).")
     terminal_velocity = _settable(
         "terminal_velocity",
-        "Terminal (settling) velocity V_T of the drag law (m/s); settable between steps.",
+        "Terminal (settling) velocity V_T of the drag law (m/s): a number or a node array;"
+        " settable between steps (number, field name or array).",
     )
 
     drag_exponent = _read_only("drag_exponent", "Exponent m of the drag law (eq 35).")
 
-    def drag_permeability(self, porosity):
+    def drag_permeability(self, porosity, terminal_velocity=None):
         """Darcy permeability (m/s) equivalent to the drag law at ``porosity``:
-        ``k = n^(m+1) rho_w V_T / ((1 - n)(rho_s - rho_w))`` (n clipped to (0, 1))."""
-        return drag_permeability(porosity, self._params)
+        ``k = n^(m+1) rho_w V_T / ((1 - n)(rho_s - rho_w))`` (n clipped to (0, 1)).
+        ``terminal_velocity`` (m/s; one value per porosity, e.g. ``solid_state``'s)
+        replaces the parameter's V_T, and is needed where V_T is a node map."""
+        return drag_permeability(porosity, self._params, terminal_velocity)
 
     @property
     def closure(self) -> ClosureMode:
@@ -413,8 +441,8 @@ class SPHTwoPhaseFlow(Component):
     @property
     def solid_state(self) -> dict:
         """Closure and bed data at the solid particles (copies): ``n``, ``alpha``, ``h``
-        (total height), ``hs``, ``hw``, ``g_n``, ``slope_factor`` and the densities
-        ``rho_1``, ``rho_2``, ``rho_bar``, ``rho_prime``."""
+        (total height), ``hs``, ``hw``, ``g_n``, ``slope_factor``, the densities
+        ``rho_1``, ``rho_2``, ``rho_bar``, ``rho_prime`` and ``terminal_velocity``."""
         sr = self._state.closure.upper_layer_saturation
         return closure_report(self._stage.s, self._params, sr)
 

@@ -50,11 +50,12 @@ landlab_geoflow.model_builder.BuildError: min_porosity must be in (0, 1), got 0.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from landlab import FieldError
 
 from .config import RunConfig, one_line
-from .parameters import targets
+from .parameters import MAP_FIELDS, targets
 
 __all__ = [
     "BuildError",
@@ -203,6 +204,9 @@ def model_parameters(cfg: RunConfig) -> ModelParameters:
         part: {arg: cfg.get(dotted) for arg, dotted in keys.items()}
         for part, keys in targets().items()
     }
+    for name, field_name in MAP_FIELDS.items():  # a raster: read into its node field
+        if isinstance(args["flow"][name], Path):
+            args["flow"][name] = field_name
     return ModelParameters(
         flow=args["flow"],
         closure=args["closure"] if cfg.get("model.closure") == "two_layer" else None,

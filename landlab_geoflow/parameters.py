@@ -30,7 +30,7 @@ import math
 import re
 from dataclasses import dataclass
 
-from .solver.parameters import CHOICES, RANGES, FlowParameters
+from .solver.parameters import CHOICES, RANGES, SPATIAL, FlowParameters
 
 __all__ = [
     "CONSOLIDATION_SCHEMES",
@@ -126,6 +126,7 @@ class Key:
     required: bool = False
     doc: str = ""
     target: str = ""
+    raster: bool = False  # a raster path is accepted in place of a number (a map)
 
 
 _REQ = dict(required=True)
@@ -138,7 +139,12 @@ def _flow_key(kind, name, doc="", **given):
     lo, hi, lo_in, hi_in, _ = RANGES.get(name, (None, None, True, True, ""))
     default = given.get("default", FlowParameters.__dataclass_fields__[name].default)
     return Key(kind, default, lo=lo, hi=hi, lo_open=not lo_in, hi_open=not hi_in,
-               choices=CHOICES.get(name, ()), doc=doc, target=f"flow.{name}")  # fmt: skip
+               choices=CHOICES.get(name, ()), doc=doc, target=f"flow.{name}",
+               raster=name in SPATIAL)  # fmt: skip
+
+
+#: The node field a raster given for a spatial flow parameter is read into.
+MAP_FIELDS = {name: f"debris_flow__{name}" for name in SPATIAL}
 
 
 #: Time-integration schemes of PoreConsolidation's column equation (its ``scheme``
@@ -179,12 +185,20 @@ SCHEMA: dict[str, dict[str, Key]] = {
     "material": {
         "solid_density": _flow_key("density", "solid_density", doc="rho_s"),
         "water_density": _flow_key("density", "water_density", doc="rho_w"),
-        "basal_friction_angle": _flow_key("angle", "basal_friction_angle", doc="phi_B"),
-        "turbulence_coefficient": _flow_key(
-            "acceleration", "turbulence_coefficient", doc="Voellmy xi; omit for none"
+        "basal_friction_angle": _flow_key(
+            "angle", "basal_friction_angle", doc="phi_B; or a raster (deg)"
         ),
-        "manning_n": _flow_key("manning", "manning_n", doc="Manning n of the water phase"),
-        "terminal_velocity": _flow_key("velocity", "terminal_velocity", doc="V_T of the drag"),
+        "turbulence_coefficient": _flow_key(
+            "acceleration",
+            "turbulence_coefficient",
+            doc="Voellmy xi, or a raster (m/s2); omit for none",
+        ),
+        "manning_n": _flow_key(
+            "manning", "manning_n", doc="Manning n of the water phase; or a raster (s m^-1/3)"
+        ),
+        "terminal_velocity": _flow_key(
+            "velocity", "terminal_velocity", doc="V_T of the drag; or a raster (m/s)"
+        ),
         "drag_exponent": _flow_key("number", "drag_exponent", doc="m of the drag law"),
         "min_porosity": Key(
             "fraction",

@@ -26,6 +26,7 @@ from .kernels.consolidation import (
     source_increments,
     trapezoidal_mean,
 )
+from .node_parameters import NodeMap, check_open_nodes, node_parameter
 
 __all__ = ["PoreConsolidation"]
 
@@ -217,25 +218,14 @@ class PoreConsolidation(Component):
 
     # ----------------------------------------------------------------- set-up
     def _parse_ratio(self, value):
-        nn = self._grid.number_of_nodes
-        if isinstance(value, str):
-            if value not in self._grid.at_node:
-                raise ValueError(
-                    f"initial_pore_pressure_ratio: no node field named {value!r} on the grid"
-                )
-            arr = np.asarray(self._grid.at_node[value], dtype=np.float64).copy()
-        else:
-            arr = np.asarray(value, dtype=np.float64)
-            if arr.ndim == 0:
-                arr = np.full(nn, float(arr))
-            elif arr.shape != (nn,):
-                raise ValueError(
-                    "initial_pore_pressure_ratio must be a number, a node field name or one"
-                    f" value per node ({nn}), got shape {arr.shape}"
-                )
-        if not np.all((arr >= 0.0) & (arr <= 1.0)):
-            raise ValueError("initial_pore_pressure_ratio must lie in [0, 1]")
-        return arr
+        name = "initial_pore_pressure_ratio"
+        v = node_parameter(self._grid, name, value)
+        if not isinstance(v, NodeMap):
+            if not 0.0 <= v <= 1.0:
+                raise ValueError(f"{name} must lie in [0, 1], got {v:g}")
+            return np.full(self._grid.number_of_nodes, v)
+        check_open_nodes(self._grid, name, v, lambda r: (r >= 0.0) & (r <= 1.0), "in [0, 1]")
+        return np.asarray(v.values, dtype=np.float64).copy()
 
     def _nearest_nodes(self, x, y):
         g = self._grid
@@ -293,10 +283,10 @@ class PoreConsolidation(Component):
             self._cv = np.full(m, self._cv_const)
         else:
             f = self._flow
-            k = f.drag_permeability(st["n"])
+            k = f.drag_permeability(st["n"], st["terminal_velocity"])
             self._cv = k * self._em / (f.water_density * f.gravity)
         with np.errstate(divide="ignore", invalid="ignore"):
-            pe = st["h"] * self._flow.terminal_velocity / self._cv
+            pe = st["h"] * st["terminal_velocity"] / self._cv
         self._pe = np.where(self._cv > 0.0, pe, np.inf)
 
     # ---------------------------------------------------------------- public

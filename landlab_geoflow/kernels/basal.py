@@ -43,14 +43,15 @@ def coulomb_deceleration(tan_phi, rho_prime, g_n, h, dp_b, slope_factor, rho_s, 
 @njit(cache=True, parallel=True)
 def voellmy_acceleration(vx, vy, speed3, rho_bar, xi, g, slope_factor, rho_s, hs):
     """Explicit Voellmy turbulent term of the solid: ``-rho_bar g |V|^2 / xi`` per bed area,
-    as a horizontal acceleration ``-(...) w / |V|`` per unit solid mass."""
+    as a horizontal acceleration ``-(...) w / |V|`` per unit solid mass (``xi`` per
+    particle)."""
     m = hs.shape[0]
     ax = np.zeros(m)
     ay = np.zeros(m)
     for i in prange(m):
         if hs[i] <= 0.0 or speed3[i] <= 0.0:
             continue
-        tau = rho_bar[i] * g * speed3[i] * speed3[i] / xi
+        tau = rho_bar[i] * g * speed3[i] * speed3[i] / xi[i]
         a = tau * slope_factor[i] / (rho_s * hs[i]) / speed3[i]
         ax[i] = -a * vx[i]
         ay[i] = -a * vy[i]

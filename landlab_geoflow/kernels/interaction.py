@@ -51,11 +51,11 @@ def drag_coefficient_point(n, hw, rho_s, rho_w, g, vt, m_exp):
 
 @njit(cache=True, parallel=True)
 def drag_coefficient(n, hw, rho_s, rho_w, g, vt, m_exp):
-    """Vectorised :func:`drag_coefficient_point`."""
+    """Vectorised :func:`drag_coefficient_point` (``vt`` per point)."""
     m = n.shape[0]
     out = np.empty(m)
     for i in prange(m):
-        out[i] = drag_coefficient_point(n[i], hw[i], rho_s, rho_w, g, vt, m_exp)
+        out[i] = drag_coefficient_point(n[i], hw[i], rho_s, rho_w, g, vt[i], m_exp)
     return out
 
 

@@ -51,13 +51,14 @@ from ..kernels.sph_sums import shepard_weights
 __all__ = ["InteractionContext", "Interphase", "drag_permeability"]
 
 
-def drag_permeability(n, params):
+def drag_permeability(n, params, terminal_velocity=None):
     """Darcy permeability (m/s) equivalent to the drag law at porosity ``n``.
 
     Darcy seepage ``q = n (v_w - v_s)`` through a held skeleton under a head
     gradient equals the drag's terminal relative velocity when
     ``k = n^(m+1) rho_w V_T / ((1 - n)(rho_s - rho_w))``; ``n`` is clipped to
-    ``[1e-6, 1 - 1e-6]``.
+    ``[1e-6, 1 - 1e-6]``. ``terminal_velocity`` (scalar or one value per entry of
+    ``n``) overrides the parameter's V_T; it is required when V_T is a node map.
 
     >>> from landlab_geoflow.solver.parameters import FlowParameters
     >>> float(drag_permeability(0.4, FlowParameters(terminal_velocity=5.0)))
@@ -65,7 +66,10 @@ def drag_permeability(n, params):
     """
     n = np.clip(n, 1e-6, 1.0 - 1e-6)
     rho_s, rho_w = params.solid_density, params.water_density
-    k = n ** (params.drag_exponent + 1.0) * rho_w * params.terminal_velocity
+    vt = params.terminal_velocity if terminal_velocity is None else terminal_velocity
+    if params.is_map("terminal_velocity") and terminal_velocity is None:
+        raise ValueError("terminal_velocity is a node map: give its values at the points")
+    k = n ** (params.drag_exponent + 1.0) * rho_w * np.asarray(vt, dtype=np.float64)
     return k / ((1.0 - n) * (rho_s - rho_w))
 
 
@@ -113,7 +117,7 @@ class Interphase:
         sr = st.closure.upper_layer_saturation
         _, _, _, rhop = densities(ds.n, ds.alpha, prm.solid_density, prm.water_density, sr)
         return coulomb_deceleration(
-            np.full(ns, prm.tan_phi), rhop, ds.g_n, ds.h, st.dp_b, ds.sf, prm.solid_density,
+            ds.mat.tan_phi, rhop, ds.g_n, ds.h, st.dp_b, ds.sf, prm.solid_density,
             ds.hp,
         )  # fmt: skip
 
@@ -178,11 +182,11 @@ class Interphase:
             n_w = d.w.n if nw else np.zeros(0)
         ctx.w_at_s, ctx.s_at_w, ctx.f_at_w = w_at_s, s_at_w, f_at_w
         ctx.hw_at, ctx.hs_at = hw_at, hs_at
-        vt, m = prm.terminal_velocity, prm.drag_exponent
+        m = prm.drag_exponent
         if ns:
-            ctx.c_s = drag_coefficient(n_s, hw_at, rs, rw, g, vt, m)
+            ctx.c_s = drag_coefficient(n_s, hw_at, rs, rw, g, d.s.mat.vt, m)
         if nw:
-            ctx.c_w = drag_coefficient(n_w, d.w.hp, rs, rw, g, vt, m)
+            ctx.c_w = drag_coefficient(n_w, d.w.hp, rs, rw, g, d.w.mat.vt, m)
         return ctx
 
     def cross_values(self, vals_s, vals_w, ctx, f_s=None):
@@ -243,9 +247,10 @@ class Interphase:
     def _manning_rate(self, vx, vy, d):
         """Manning's resistance of the water as a linear damping rate (1/s) at the
         step's start: ``k_M = g n_m^2 |V| / h_n^(4/3)``, with ``|V|`` the water speed
-        along the bed and ``h_n = h / sf`` the flow's bed-normal height there."""
-        n_m = self.params.manning_n
-        if n_m <= 0.0:
+        along the bed and ``h_n = h / sf`` the flow's bed-normal height there (``n_m``
+        at the particles)."""
+        n_m = d.mat.manning_n
+        if not np.any(n_m > 0.0):
             return np.zeros(vx.shape[0])
         sp = np.sqrt(vx * vx + vy * vy + (d.bx * vx + d.by * vy) ** 2)
         h_n = d.h / d.sf

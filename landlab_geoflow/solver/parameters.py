@@ -26,7 +26,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["RANGES", "ClosureMode", "FlowParameters", "check", "positive"]
+from ..node_parameters import NodeMap, check_open_nodes
+
+__all__ = [
+    "RANGES",
+    "SPATIAL",
+    "ClosureMode",
+    "FlowParameters",
+    "check",
+    "check_map",
+    "positive",
+]
 
 # name: (lower, upper, lower included, upper included, unit); None = unbounded
 RANGES = {
@@ -46,6 +56,8 @@ RANGES = {
     "arrival_depth": (0.0, None, False, False, "m"),
     "max_time_step": (0.0, None, False, False, "s"),
 }
+#: Parameters that may vary in space: a number, a node field's name or a node array.
+SPATIAL = ("basal_friction_angle", "turbulence_coefficient", "manning_n", "terminal_velocity")
 CHOICES = {
     "time_scheme": ("verlet", "rk4", "rk2"),
     "pressure_gravity": ("bed_normal", "vertical"),
@@ -96,6 +108,21 @@ def check(name: str, value):
     return v
 
 
+def check_map(grid, name: str, m: NodeMap) -> NodeMap:
+    """Validate a node map of parameter ``name`` at ``grid``'s open nodes against
+    :data:`RANGES` (the message names the first offending node); returns ``m``."""
+    lo, hi, lo_in, hi_in, unit = RANGES[name]
+
+    def ok(v):
+        good = v >= lo if lo_in else v > lo
+        if hi is not None:
+            good &= v <= hi if hi_in else v < hi
+        return good
+
+    check_open_nodes(grid, name, m, ok, _interval(lo, hi, lo_in, hi_in, unit))
+    return m
+
+
 @dataclass(frozen=True)
 class ClosureMode:
     """The closure in use: two-layer with porosity floor ``min_porosity`` and upper-layer
@@ -121,7 +148,9 @@ class ClosureMode:
 class FlowParameters:
     """Validated parameters of :class:`~landlab_geoflow.flow.SPHTwoPhaseFlow` (see its
     docstring for each one's meaning). ``particle_spacing`` must be given (the
-    component passes the grid spacing when its caller does not)."""
+    component passes the grid spacing when its caller does not). The parameters of
+    :data:`SPATIAL` may be a :class:`~landlab_geoflow.node_parameters.NodeMap`,
+    which the component validates on its grid (:func:`check_map`)."""
 
     solid_density: float = 2400.0
     water_density: float = 1000.0
@@ -151,6 +180,8 @@ class FlowParameters:
             v = getattr(self, f.name)
             if f.name == "wall_correction":
                 conv[f.name] = bool(v)
+            elif isinstance(v, NodeMap) and f.name in SPATIAL:
+                conv[f.name] = v
             elif v is None and f.name in ("turbulence_coefficient", "bed_slope_angle"):
                 conv[f.name] = None
             else:
@@ -168,9 +199,15 @@ class FlowParameters:
         """A validated copy with ``changes``."""
         return dataclasses.replace(self, **changes)
 
+    def is_map(self, name: str) -> bool:
+        """Whether parameter ``name`` is given per node (a NodeMap)."""
+        return isinstance(getattr(self, name), NodeMap)
+
     @property
     def tan_phi(self) -> float:
-        """tan of the basal friction angle."""
+        """tan of the basal friction angle (a uniform angle only)."""
+        if self.is_map("basal_friction_angle"):
+            raise ValueError("basal_friction_angle is a node map: tan_phi varies in space")
         return math.tan(math.radians(self.basal_friction_angle))
 
     @property

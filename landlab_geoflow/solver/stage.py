@@ -40,6 +40,7 @@ from ..kernels.boundaries import wall_kernel_fraction
 from ..kernels.closure import closure, densities
 from ..kernels.forces import momentum_sum, pressure_coefficients, terrain_acceleration
 from ..kernels.sph_sums import cross_height, height_newton, shepard
+from .materials import Materials, MaterialValues
 from .neighbour_lists import StepLists
 
 __all__ = ["BED_KEYS", "PhaseStage", "Stage", "StageEvaluator", "closure_report"]
@@ -57,7 +58,8 @@ class PhaseStage:
     ``ax``, ``ay`` explicit accelerations (m/s2), ``speed3`` speed along the bed (m/s),
     ``umax`` largest normal approach speed of a neighbour (m/s), ``pairs`` the phase's
     own pair list, and the bed: gradient ``bx``, ``by``, curvature ``bxx``, ``bxy``,
-    ``byy``, normal gravity ``g_n`` (m/s2) and slope factor ``sf``.
+    ``byy``, normal gravity ``g_n`` (m/s2) and slope factor ``sf``; ``mat`` the
+    resistance and drag parameters at the particles (:class:`MaterialValues`).
     """
 
     hp: np.ndarray
@@ -80,6 +82,7 @@ class PhaseStage:
     byy: np.ndarray
     g_n: np.ndarray
     sf: np.ndarray
+    mat: MaterialValues = None
 
     def bed(self) -> dict:
         """The bed data as keyword arguments."""
@@ -89,17 +92,19 @@ class PhaseStage:
 def closure_report(c, params, s_r) -> dict:
     """Closure and bed data of phase stage ``c`` (copies; empty arrays for None):
     ``n``, ``alpha``, ``h``, ``hs``, ``hw``, ``g_n``, ``slope_factor`` and the densities
-    ``rho_1``, ``rho_2``, ``rho_bar``, ``rho_prime``."""
+    ``rho_1``, ``rho_2``, ``rho_bar``, ``rho_prime``, and the drag's ``terminal_velocity``
+    there."""
     if c is None:
         e = np.zeros(0)
         keys = ("n", "alpha", "h", "hs", "hw", "g_n", "slope_factor", "rho_1", "rho_2",
-                "rho_bar", "rho_prime")  # fmt: skip
+                "rho_bar", "rho_prime", "terminal_velocity")  # fmt: skip
         return {k: e.copy() for k in keys}
     rho1, rho2, rhob, rhop = densities(c.n, c.alpha, params.solid_density,
                                        params.water_density, s_r)  # fmt: skip
     return dict(n=c.n.copy(), alpha=c.alpha.copy(), h=c.h.copy(), hs=c.hp.copy(),
                 hw=c.hcross.copy(), g_n=c.g_n.copy(), slope_factor=c.sf.copy(), rho_1=rho1,
-                rho_2=rho2, rho_bar=rhob, rho_prime=rhop)  # fmt: skip
+                rho_2=rho2, rho_bar=rhob, rho_prime=rhop,
+                terminal_velocity=c.mat.vt.copy())  # fmt: skip
 
 
 @dataclass
@@ -146,6 +151,7 @@ class StageEvaluator:
         self.state = state
         self.lists = lists
         self.timings = timings
+        self.materials = Materials(params, domain)
 
     def _law(self):
         """``(a0, s0, gam)`` of the smoothing-length law (``gam = 0``: isotropic)."""
@@ -306,16 +312,16 @@ class StageEvaluator:
                 )  # fmt: skip
             self.timings.add("forces", time.perf_counter() - t_force)
             speed3 = np.sqrt(vx * vx + vy * vy + (bed["bx"] * vx + bed["by"] * vy) ** 2)
-            if key == "s" and prm.turbulence_coefficient is not None:
+            mat = self.materials.at(x, y)
+            if key == "s" and mat.xi is not None:
                 _, _, rhob, _ = densities(n, alpha, prm.solid_density, prm.water_density, sr)
                 tx, ty = voellmy_acceleration(
-                    vx, vy, speed3, rhob, prm.turbulence_coefficient, prm.gravity, bed["sf"],
-                    prm.solid_density, hp,
+                    vx, vy, speed3, rhob, mat.xi, prm.gravity, bed["sf"], prm.solid_density, hp,
                 )  # fmt: skip
                 ax = ax + tx
                 ay = ay + ty
             data[key] = PhaseStage(hp=hp, ell=ell, om=om, hcross=hc, n=n, alpha=alpha, h=h,
                                    ha=ha, ax=ax, ay=ay, speed3=speed3, umax=umax,
-                                   pairs=(st_, ix), **bed)  # fmt: skip
+                                   pairs=(st_, ix), mat=mat, **bed)  # fmt: skip
         return Stage(s=data["s"], w=data["w"], sw=sw, ws=ws, lists=lists,
                      walls=(gam_s, wall_s, gam_w, wall_w))  # fmt: skip
