@@ -9,6 +9,7 @@ particle sets and grid transfer underneath, the components (listed in
 from .bed_surface import BedSample, BedSurface
 from .dewatering import Dewatering
 from .drainage_screen import DrainageScreen
+from .entrainment import Entrainment
 from .flow import SPHTwoPhaseFlow
 from .grid_transfer import (
     particle_depth_at_nodes,
@@ -31,7 +32,13 @@ from .terrain_io import (
 __version__ = "0.1.0"
 
 #: Landlab components shipped by this package (checked by tests/test_contract.py).
-COMPONENTS: list[type] = [SPHTwoPhaseFlow, Dewatering, PoreConsolidation, DrainageScreen]
+COMPONENTS: list[type] = [
+    SPHTwoPhaseFlow,
+    Dewatering,
+    PoreConsolidation,
+    DrainageScreen,
+    Entrainment,
+]
 
 __all__ = [
     "COMPONENTS",
@@ -39,6 +46,7 @@ __all__ = [
     "BedSurface",
     "Dewatering",
     "DrainageScreen",
+    "Entrainment",
     "GeoReference",
     "ParticleSet",
     "PoreConsolidation",

@@ -116,6 +116,50 @@ class BedSurface:
         )
         self._bc_code = g.bc_set_code
 
+    #: Nodes (per axis) over which a change of one node's elevation reaches the nodal
+    #: derivatives and the cells' Hermite flags (stencils of seven nodes, the cross
+    #: derivative a difference of a difference, the flags a cell's corners); twice it
+    #: bounds the nodes those values are computed from.
+    WINDOW_REACH = 10
+
+    def refresh_window(self, rows: slice, cols: slice) -> None:
+        """Recompute the bed where nodes ``rows`` x ``cols`` changed elevation.
+
+        Gives exactly what :meth:`refresh` gives (the derivatives and cell flags
+        near the block, computed from a block padded by twice
+        :attr:`WINDOW_REACH`); a full refresh where the node status changed or an
+        axis is periodic.
+        """
+        g = self._grid
+        if g.bc_set_code != self._bc_code or any(self.periodic):
+            self.refresh()
+            return
+        nr, nc = g.shape
+        r0, r1, _ = rows.indices(nr)
+        c0, c1, _ = cols.indices(nc)
+        if r0 >= r1 or c0 >= c1:
+            return
+        reach = self.WINDOW_REACH
+        a0, a1 = max(r0 - 2 * reach, 0), min(r1 + 2 * reach, nr)
+        b0, b1 = max(c0 - 2 * reach, 0), min(c1 + 2 * reach, nc)
+        z = np.array(g.at_node[self._name], dtype=np.float64).reshape(nr, nc)[a0:a1, b0:b1]
+        closed = self.closed[a0:a1, b0:b1]
+        z[closed] = 0.0
+        if not np.all(np.isfinite(z)):
+            raise ValueError(f"{self._name} has non-finite values at open nodes")
+        z = np.ascontiguousarray(z)
+        closed = np.ascontiguousarray(closed)
+        d = nodal_bed_derivatives(z, closed, self.dx, self.dy)
+        hc = hermite_cells(z, d[0], d[1], d[3], closed, self.dx, self.dy)
+        # copy back the nodes within the reach of the block, in the padded block's frame
+        p0, p1 = max(r0 - reach, 0), min(r1 + reach, nr)
+        q0, q1 = max(c0 - reach, 0), min(c1 + reach, nc)
+        inner = (slice(p0 - a0, p1 - a0), slice(q0 - b0, q1 - b0))
+        self.z[p0:p1, q0:q1] = z[inner]
+        for arr, new in zip((self.zx, self.zy, self.zxx, self.zxy, self.zyy), d, strict=True):
+            arr[p0:p1, q0:q1] = new[inner]
+        self.hermite_cells[p0:p1, q0:q1] = hc[inner]
+
     def nodal_gradient(self) -> tuple[np.ndarray, np.ndarray]:
         """Nodal (dz/dx, dz/dy) as flat node arrays."""
         return self.zx.reshape(-1), self.zy.reshape(-1)

@@ -415,6 +415,12 @@ def validate(cfg: RunConfig) -> RunConfig:
             "material.min_porosity",
             f"must be below the initial porosity {n0:.4g} of the release",
         )
+    ent = cfg["entrainment"]
+    if ent["growth_rate"] is not None and ent["erodible_depth"] is None:
+        raise cfg.error("entrainment.erodible_depth", "required with entrainment.growth_rate")
+    if ent["growth_rate"] is None and (ent["erodible_depth"] is not None or ent["deposit"]):
+        raise cfg.error("entrainment.growth_rate", "required for entrainment (the other "
+                        "[entrainment] keys do nothing without it)")  # fmt: skip
     end = run["end_time"]
     if run["output_times"] is not None and run["output_times"][-1] > end:
         raise cfg.error("run.output_times", f"times must not exceed run.end_time ({end:g} s)")

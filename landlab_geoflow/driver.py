@@ -8,8 +8,9 @@ when ``kinetic_energy_fraction`` is given, once the kinetic energy of both
 phases has stayed below that fraction of its running peak for
 ``quiet_duration`` seconds (deposition).
 
-After every step the volumes must balance (released = in the domain + outflow +
-the ``drained_water_volume`` of the processes, to round-off): a run that loses or
+After every step the volumes must balance (released + the processes'
+``entrained_*_volume`` = in the domain + outflow + the processes'
+``drained_water_volume`` and ``deposited_*_volume``, to round-off): a run that loses or
 makes volume, or whose particles blow up, stops at once with a
 :class:`~landlab_geoflow.failures.FlowFailure` that names the step.
 
@@ -86,20 +87,27 @@ class _VolumeBalance:
     def __init__(self, flow, processes):
         self.flow = flow
         self.drains = [c for c in processes if hasattr(c, "drained_water_volume")]
+        self.sources = [c for c in processes if hasattr(c, "entrained_solid_volume")]
         self.released = self._totals()
 
     def _totals(self):
+        """Per phase: in the domain, removed (outflow, drains, deposits), added."""
         f = self.flow
         drained = sum(float(c.drained_water_volume) for c in self.drains)
-        return (f.solid_volume, f.outflow_solid_volume, f.water_volume,
-                f.outflow_water_volume + drained)  # fmt: skip
+        src = self.sources
+        add_s = sum(c.entrained_solid_volume for c in src)
+        add_w = sum(c.entrained_water_volume for c in src)
+        dep_s = sum(c.deposited_solid_volume for c in src)
+        dep_w = sum(c.deposited_water_volume for c in src)
+        return (f.solid_volume, f.outflow_solid_volume + dep_s, add_s, f.water_volume,
+                f.outflow_water_volume + drained + dep_w, add_w)  # fmt: skip
 
     def check(self, t):
-        s0, out_s0, w0, out_w0 = self.released
-        s, out_s, w, out_w = self._totals()
+        s0, out_s0, add_s0, w0, out_w0, add_w0 = self.released
+        s, out_s, add_s, w, out_w, add_w = self._totals()
         try:
-            check_balance("solid", s0 + out_s0, s, out_s)
-            check_balance("water", w0 + out_w0, w, out_w)
+            check_balance("solid", s0 + out_s0 - add_s0 + add_s, s, out_s)
+            check_balance("water", w0 + out_w0 - add_w0 + add_w, w, out_w)
         except FlowFailure as e:
             e.time = t
             raise

@@ -509,6 +509,70 @@ class SPHTwoPhaseFlow(Component):
             self._push_to_grid()
         return removed
 
+    def add_material(self, solid_volume=None, water_volume=None, new_water=None):
+        """Add material at rest to the particles (entrainment, sources).
+
+        Parameters
+        ----------
+        solid_volume : array_like, optional
+            Solid volume (m3, >= 0) added to each current solid particle.
+        water_volume : array_like, optional
+            Water volume (m3, >= 0) added to each current water particle.
+        new_water : tuple of array_like, optional
+            ``(x, y, volume)`` of new water particles, at rest, on open ground.
+
+        The added material is at rest: each particle keeps its momentum (its
+        velocity falls by ``V / (V + dV)``). The flow's volumes grow by exactly the
+        totals added; heights and forces are re-evaluated.
+        """
+        st, prm = self._state, self._params
+        if solid_volume is not None:
+            st.add_volume("s", solid_volume)
+        if water_volume is not None:
+            st.add_volume("w", water_volume)
+        if new_water is not None:
+            x, y, v = (np.ascontiguousarray(a, dtype=np.float64) for a in new_water)
+            if not (x.shape == y.shape == v.shape) or x.ndim != 1:
+                raise ValueError("new_water: x, y and volume must be 1-D arrays of equal length")
+            if not np.all(np.isfinite(v)) or np.any(v <= 0.0):
+                raise ValueError("new_water: volumes must be finite and positive")
+            if x.size:
+                dp = prm.particle_spacing
+                st.add_water(x, y, v, v / dp**2, np.full(x.size, prm.smoothing_ratio * dp))
+        self._update_stage()
+        self._push_to_grid()
+
+    def take_all_particles(self):
+        """Take every particle out of the flow (a deposit becoming bed, the end of an
+        event); no outflow is tallied. Returns the ``(solid, water)`` volumes taken (m3)."""
+        st = self._state
+        taken = (self.solid_volume, self.water_volume)
+        for key in ("s", "w"):
+            p = st.phase(key)
+            if p.size:
+                st.remove(key, np.ones(p.size, dtype=bool), tally=False)
+        self._update_stage()
+        self._push_to_grid()
+        return taken
+
+    def update_bed(self, rows=None, cols=None):
+        """Re-read ``topographic__elevation`` after it changed (erosion, deposition).
+
+        ``rows`` and ``cols`` (slices of the grid's node rows and columns) bound the
+        nodes that changed: the bed's derivatives are then recomputed only around
+        them, exactly as a full re-read would give them; without them the whole bed
+        is re-read.
+        """
+        bed = self._domain.bed
+        if bed is None:
+            raise ValueError("update_bed: bed-fitted mode (bed_slope_angle) has no DEM bed")
+        if rows is None or cols is None:
+            bed.refresh()
+        else:
+            bed.refresh_window(rows, cols)
+        self._stale = True
+        self._velocity_set = True  # the bed data of the stage are out of date
+
     def set_closure(
         self, two_layer: bool, min_porosity: float = 0.0, upper_layer_saturation: float = 0.0
     ):

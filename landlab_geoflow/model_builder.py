@@ -55,7 +55,7 @@ from pathlib import Path
 from landlab import FieldError
 
 from .config import RunConfig, one_line
-from .parameters import MAP_FIELDS, targets
+from .parameters import raster_fields, targets
 
 __all__ = [
     "BuildError",
@@ -74,6 +74,7 @@ PARTS = {
     "dewatering": ("Dewatering", "model.dewatering"),
     "consolidation": ("PoreConsolidation", "model.consolidation"),
     "screen": ("DrainageScreen", "screen.mask"),
+    "entrainment": ("Entrainment", "entrainment.growth_rate"),
 }
 
 
@@ -122,6 +123,7 @@ class ModelParameters:
     dewatering: bool = False
     consolidation: dict | None = None
     screen: dict | None = None
+    entrainment: dict | None = None
 
 
 @dataclass
@@ -132,16 +134,18 @@ class Model:
     dewatering: object = None
     pore: object = None
     screen: object = None
+    entrainment: object = None
 
     @property
     def processes(self) -> list:
         """The process components in run order (after the flow, same time step)."""
-        return [c for c in (self.dewatering, self.pore, self.screen) if c is not None]
+        order = (self.entrainment, self.dewatering, self.pore, self.screen)
+        return [c for c in order if c is not None]
 
     def components(self) -> dict:
         """``flow``, then ``dewatering``, ``pore``, ``screen`` where built (run order)."""
         out = {"flow": self.flow}
-        for name in ("dewatering", "pore", "screen"):
+        for name in ("entrainment", "dewatering", "pore", "screen"):
             if getattr(self, name) is not None:
                 out[name] = getattr(self, name)
         return out
@@ -176,12 +180,15 @@ def build_model(grid, parameters: ModelParameters) -> Model:
     """
     from .dewatering import Dewatering
     from .drainage_screen import DrainageScreen
+    from .entrainment import Entrainment
     from .flow import SPHTwoPhaseFlow
     from .pore_consolidation import PoreConsolidation
 
     p = parameters
     flow = _make("flow", SPHTwoPhaseFlow, grid, **p.flow)
     model = Model(flow)
+    if p.entrainment is not None:
+        model.entrainment = _make("entrainment", Entrainment, grid, flow=flow, **p.entrainment)
     if p.dewatering:
         model.dewatering = _make("dewatering", Dewatering, grid, flow=flow, **(p.closure or {}))
     elif p.closure is not None:
@@ -198,21 +205,25 @@ def model_parameters(cfg: RunConfig) -> ModelParameters:
 
     ``model.closure = "previous"`` gives no closure, ``model.dewatering`` and
     ``model.consolidation`` switch those components, a ``[screen]`` with a
-    mask the screen.
+    mask the screen, an ``[entrainment]`` with a growth rate the entrainment.
     """
     args = {
         part: {arg: cfg.get(dotted) for arg, dotted in keys.items()}
         for part, keys in targets().items()
     }
-    for name, field_name in MAP_FIELDS.items():  # a raster: read into its node field
-        if isinstance(args["flow"][name], Path):
-            args["flow"][name] = field_name
+    rasters = raster_fields()
+    for part, keys in targets().items():  # a raster was read into its node field
+        for arg, dotted in keys.items():
+            if isinstance(args[part][arg], Path) and dotted in rasters:
+                args[part][arg] = rasters[dotted]
+    erode = cfg.get("entrainment.growth_rate") is not None
     return ModelParameters(
         flow=args["flow"],
         closure=args["closure"] if cfg.get("model.closure") == "two_layer" else None,
         dewatering=bool(cfg.get("model.dewatering")),
         consolidation=args["consolidation"] if cfg.get("model.consolidation") else None,
         screen=args["screen"] if cfg.get("screen.mask") is not None else None,
+        entrainment=args["entrainment"] if erode else None,
     )
 
 

@@ -28,7 +28,7 @@ from landlab import NodeStatus
 
 from .config import RunConfig, validate_release
 from .config import one_line as _one_line
-from .parameters import MAP_FIELDS
+from .parameters import raster_fields
 from .particles import RELEASE_SOLID, RELEASE_WATER
 
 __all__ = [
@@ -306,11 +306,10 @@ def prepare_inputs(cfg: RunConfig) -> Inputs:
     grid.add_field(RELEASE_SOLID, hs, at="node", units="m", clobber=True)
     grid.add_field(RELEASE_WATER, hw, at="node", units="m", clobber=True)
 
-    for name, field_name in MAP_FIELDS.items():  # parameters given as rasters
-        key = f"material.{name}"
+    for key, field_name in raster_fields().items():  # parameters given as rasters
         if isinstance(cfg.get(key), Path):
             _read_aligned(cfg, key, grid, georef, field_name)
-            files[f"{name}_map"] = cfg.get(key)
+            files[f"{key.partition('.')[2]}_map"] = cfg.get(key)
     if cfg.get("screen.mask") is not None:
         _read_aligned(cfg, "screen.mask", grid, georef, "drainage_screen__mask", dtype=np.uint8)
         files["screen_mask"] = cfg.get("screen.mask")

@@ -276,6 +276,30 @@ def run_config(
     return result
 
 
+def _entrainment_summary(cfg, grid, flow, ent) -> dict:
+    """Entrained and eroded volumes; with ``entrainment.deposit`` the flow's final
+    depth becomes bed (the ``debris_flow__*_depth`` fields keep the final flow, for the
+    run folder's deposit rasters)."""
+    erosion = grid.at_node["debris_flow__erosion_depth"]
+    out = {
+        "entrained_solid_volume_m3": ent.entrained_solid_volume,
+        "entrained_water_volume_m3": ent.entrained_water_volume,
+        "entrained_bulk_volume_m3": ent.budget["entrained_bulk"],
+        "max_erosion_depth_m": float(np.max(erosion)),
+        "eroded_area_m2": float(np.count_nonzero(erosion > 0.0) * grid.dx * grid.dy),
+        "new_water_particles": int(ent.new_water_particles),
+        "deposited_to_bed": bool(cfg.get("entrainment.deposit")),
+    }
+    if cfg.get("entrainment.deposit"):
+        keep = {k: grid.at_node[k].copy() for k in ("debris_flow__solid_depth",
+                                                    "debris_flow__water_depth")}  # fmt: skip
+        solid, water = ent.deposit()
+        for k, v in keep.items():
+            grid.at_node[k][:] = v
+        out["deposited_solid_volume_m3"], out["deposited_water_volume_m3"] = solid, water
+    return out
+
+
 def _finish(ctx: _RunContext, rec):
     """The summary of a finished run (:class:`CaseResult`)."""
     cfg, inputs, comps = ctx.cfg, ctx.inputs, ctx.comps
@@ -290,7 +314,9 @@ def _finish(ctx: _RunContext, rec):
     area = grid.dx * grid.dy
     runout = runout_distance(grid, at["debris_flow__maximum_depth"], inputs.release_mask, thr,
                              inputs.thalweg)  # fmt: skip
-    released = v_s0 + v_w0
+    ent = comps.get("entrainment")
+    added = 0.0 if ent is None else ent.entrained_solid_volume + ent.entrained_water_volume
+    released = v_s0 + v_w0 + added
     now = flow.solid_volume + flow.water_volume
     out = flow.outflow_solid_volume + flow.outflow_water_volume
     drained = float(getattr(comps.get("screen"), "drained_water_volume", 0.0) or 0.0)
@@ -327,6 +353,8 @@ def _finish(ctx: _RunContext, rec):
         "component_timings_s": {k: float(v) for k, v in flow.timings.items()},
         **inputs.notes,
     }
+    if ent is not None:
+        summary.update(_entrainment_summary(cfg, grid, flow, ent))
     if ctx.resumed_from:
         summary["resumed_from_time_s"] = list(ctx.resumed_from)
     comps = dict(comps, record=rec, inputs=inputs, config=cfg)

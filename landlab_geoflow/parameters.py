@@ -39,6 +39,7 @@ __all__ = [
     "SCHEMA",
     "UNITS",
     "parse_quantity",
+    "raster_fields",
     "targets",
 ]
 
@@ -57,6 +58,7 @@ UNITS: dict[str, dict[str, float]] = {
     "volume": {"m3": 1.0, "m^3": 1.0, "L": 1e-3, "km3": 1e9},
     "manning": {"s/m^(1/3)": 1.0, "s/m^1/3": 1.0, "s m^-1/3": 1.0, "s/m(1/3)": 1.0},
     "fraction": {"1": 1.0, "-": 1.0, "%": 1e-2},
+    "per_length": {"1/m": 1.0, "m^-1": 1.0, "m-1": 1.0, "/m": 1.0, "1/km": 1e-3},
     "number": {"1": 1.0, "-": 1.0},
 }
 
@@ -126,7 +128,9 @@ class Key:
     required: bool = False
     doc: str = ""
     target: str = ""
-    raster: bool = False  # a raster path is accepted in place of a number (a map)
+    #: where set, a raster path is accepted in place of a number: the raster is read
+    #: (on the DEM's grid) into this node field, and the component gets its name
+    raster_field: str = ""
 
 
 _REQ = dict(required=True)
@@ -140,11 +144,7 @@ def _flow_key(kind, name, doc="", **given):
     default = given.get("default", FlowParameters.__dataclass_fields__[name].default)
     return Key(kind, default, lo=lo, hi=hi, lo_open=not lo_in, hi_open=not hi_in,
                choices=CHOICES.get(name, ()), doc=doc, target=f"flow.{name}",
-               raster=name in SPATIAL)  # fmt: skip
-
-
-#: The node field a raster given for a spatial flow parameter is read into.
-MAP_FIELDS = {name: f"debris_flow__{name}" for name in SPATIAL}
+               raster_field=f"debris_flow__{name}" if name in SPATIAL else "")  # fmt: skip
 
 
 #: Time-integration schemes of PoreConsolidation's column equation (its ``scheme``
@@ -294,6 +294,44 @@ SCHEMA: dict[str, dict[str, Key]] = {
             target="screen.screen_permeability",
         ),
     },
+    "entrainment": {
+        "growth_rate": Key(
+            "per_length",
+            None,
+            lo=0.0,
+            doc="Hungr's E_s; a number or a raster (1/m); omit for no entrainment",
+            target="entrainment.growth_rate",
+            raster_field="debris_flow__entrainment_growth_rate",
+        ),
+        "erodible_depth": Key(
+            "length",
+            None,
+            lo=0.0,
+            doc="erodible bed depth: a length or a raster (m); required with growth_rate",
+            target="entrainment.erodible_depth",
+            raster_field="soil__depth",
+        ),
+        "bed_porosity": Key(
+            "fraction",
+            0.3,
+            lo=0.0,
+            hi=1.0,
+            hi_open=True,
+            doc="n_b of the erodible bed; or a raster",
+            target="entrainment.bed_porosity",
+            raster_field="debris_flow__bed_porosity",
+        ),
+        "bed_saturation": Key(
+            "fraction",
+            1.0,
+            lo=0.0,
+            hi=1.0,
+            doc="S_b, water-filled fraction of the bed's pores; or a raster",
+            target="entrainment.bed_saturation",
+            raster_field="debris_flow__bed_saturation",
+        ),
+        "deposit": Key("bool", False, doc="at the end, the flow's final depth becomes bed"),
+    },
     "run": {
         "end_time": Key("time", **_REQ, lo=0.0, lo_open=True, doc="last simulated time"),
         "output_times": Key("times", None, doc="snapshot times; default 0, end_time"),
@@ -323,6 +361,17 @@ SCHEMA: dict[str, dict[str, Key]] = {
 KIND_DIMENSION = {"thickness": "length"}
 
 
+def raster_fields() -> dict[str, str]:
+    """``"section.key" -> node field`` of every key that takes a raster in place of a
+    number (:attr:`Key.raster_field`).
+
+    >>> raster_fields()["material.manning_n"]
+    'debris_flow__manning_n'
+    """
+    return {f"{sec}.{k}": spec.raster_field for sec, keys in SCHEMA.items()
+            for k, spec in keys.items() if spec.raster_field}  # fmt: skip
+
+
 def targets() -> dict[str, dict[str, str]]:
     """``PART -> {ARGUMENT: "section.key"}`` of every key with a ``target``.
 
@@ -330,7 +379,7 @@ def targets() -> dict[str, dict[str, str]]:
     --------
     >>> t = targets()
     >>> sorted(t)
-    ['closure', 'consolidation', 'flow', 'screen']
+    ['closure', 'consolidation', 'entrainment', 'flow', 'screen']
     >>> t["consolidation"]["scheme"], t["screen"]["screen_permeability"]
     ('numerics.consolidation_scheme', 'screen.permeability')
     """

@@ -13,6 +13,9 @@ leaves a half-written run folder. Contents (see ``docs/cli.md``):
 ``arrival_time.tif``                first time depth > arrival depth (s; nodata: never)
 ``deposit_solid_thickness.tif``     final vertical solid partial depth (m)
 ``deposit_water_thickness.tif``     final vertical water partial depth (m)
+``erosion_depth.tif``               bed depth eroded (m; only with entrainment)
+``deposit_thickness.tif``           deposit laid on the bed (m; entrainment.deposit)
+``topography_after.tif``            the bed after erosion and deposit (m; same)
 ``snapshots.nc``                    node fields at the output times (x, y, time, CRS)
 ``map.png``                         hillshade, maximum depth, final deposit outline
 ``run.json``                        ``"status": "finished"``, resolved config, versions,
@@ -71,6 +74,12 @@ GEOTIFFS = {
     "arrival_time.tif": "debris_flow__arrival_time",
     "deposit_solid_thickness.tif": "debris_flow__solid_depth",
     "deposit_water_thickness.tif": "debris_flow__water_depth",
+    "erosion_depth.tif": "debris_flow__erosion_depth",
+}
+#: GeoTIFFs of runs with entrainment that laid their deposit on the bed.
+DEPOSITED_GEOTIFFS = {
+    "deposit_thickness.tif": "debris_flow_deposit__thickness",
+    "topography_after.tif": "topographic__elevation",
 }
 NODATA = -9999.0
 RUN_JSON_FORMAT = 2  # 2: with ``status`` (and ``failure`` for failed runs)
@@ -132,7 +141,10 @@ def write_run_folder(out_dir, result, cfg, georef, *, command=None, overwrite=Fa
         written = []
         out = cfg["output"]
         if out["geotiffs"]:
-            for fname, field in GEOTIFFS.items():
+            tifs = dict(GEOTIFFS)
+            if result.summary.get("deposited_to_bed"):
+                tifs.update(DEPOSITED_GEOTIFFS)
+            for fname, field in tifs.items():
                 if field not in grid.at_node:
                     continue
                 v = np.array(grid.at_node[field], dtype=np.float64)

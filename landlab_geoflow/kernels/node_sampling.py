@@ -68,3 +68,32 @@ def bilinear_at_points(values, px, py, x0, y0, dx, dy, closed, perx, pery):
             v += w11 * (values[j1, i1] - ref)
         out[k] = v
     return out
+
+
+@njit(cache=True)
+def scatter_bilinear(px, py, q, x0, y0, dx, dy, closed, perx, pery, out):
+    """Add ``q[k]`` of each point to its cell's corners with the weights of
+    :func:`bilinear_at_points` (in place; the adjoint of that interpolation, so
+    ``sum(out * f) == sum(q * bilinear_at_points(f))`` for any node values ``f``).
+
+    >>> import numpy as np
+    >>> out = np.zeros((2, 2))
+    >>> closed = np.zeros((2, 2), dtype=np.bool_)
+    >>> scatter_bilinear(np.array([0.25]), np.array([0.0]), np.array([4.0]), 0.0, 0.0,
+    ...                  1.0, 1.0, closed, False, False, out)
+    >>> out.tolist()
+    [[3.0, 1.0], [0.0, 0.0]]
+    """
+    ny, nx = out.shape
+    for k in range(px.shape[0]):
+        j, i, j1, i1, _, _, w00, w10, w01, w11, _ = cell_weights(
+            px[k], py[k], x0, y0, dx, dy, ny, nx, closed, perx, pery
+        )
+        if w00 > 0.0:
+            out[j, i] += w00 * q[k]
+        if w10 > 0.0:
+            out[j, i1] += w10 * q[k]
+        if w01 > 0.0:
+            out[j1, i] += w01 * q[k]
+        if w11 > 0.0:
+            out[j1, i1] += w11 * q[k]

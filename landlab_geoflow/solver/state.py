@@ -81,13 +81,13 @@ class TwoPhaseState:
         """The particle set of phase ``key`` ("s" or "w")."""
         return self.s if key == "s" else self.w
 
-    def remove(self, key, gone):
+    def remove(self, key, gone, tally=True):
         """Take the particles flagged ``gone`` out through an open edge (outflow
-        tallies); True if any."""
+        tallies, unless ``tally`` is False); True if any."""
         if not gone.any():
             return False
         p = self.phase(key)
-        vol = float(p.volume[gone].sum())
+        vol = float(p.volume[gone].sum()) if tally else 0.0
         keep = ~gone
         if key == "s":
             self.outflow_solid += vol
@@ -144,6 +144,34 @@ class TwoPhaseState:
             self.w = w.select(~gone)
             self.wid = self.wid[~gone]
         return removed
+
+    def add_volume(self, key, volume):
+        """Add ``volume`` (m3, one value >= 0 per particle of phase ``key``) at rest:
+        each particle's momentum is kept, so its velocity falls by ``V / (V + dV)``."""
+        p = self.phase(key)
+        dv = np.ascontiguousarray(volume, dtype=np.float64)
+        if dv.shape != (p.size,):
+            raise ValueError(f"volume needs one value per {p.phase} particle ({p.size})")
+        if not np.all(np.isfinite(dv)) or np.any(dv < 0.0):
+            raise ValueError("added volumes must be finite and >= 0")
+        new = p.volume + dv
+        keep = np.where(new > 0.0, p.volume / np.where(new > 0.0, new, 1.0), 1.0)
+        p.vx = p.vx * keep
+        p.vy = p.vy * keep
+        p.volume = new
+
+    def add_water(self, x, y, volume, height, smoothing_length):
+        """Append water particles at rest (new ids after every id given so far)."""
+        w = self.w
+        n = np.asarray(x).shape[0]
+        z = np.zeros(n)
+        add = ParticleSet("water", x=x, y=y, vx=z, vy=z, volume=volume, height=height,
+                          smoothing_length=smoothing_length)  # fmt: skip
+        self.w = ParticleSet("water", **{k: np.concatenate((a, getattr(add, k)))
+                                        for k, a in w.arrays().items()})  # fmt: skip
+        first = max(self.wide_w.size, int(self.wid.max()) + 1 if self.wid.size else 0)
+        self.wid = np.concatenate((self.wid, np.arange(first, first + n, dtype=np.int64)))
+        self.wide_w = np.concatenate((self.wide_w, np.zeros(first + n - self.wide_w.size, bool)))
 
     def sort(self, cell, xmin, ymin):
         """Re-order both phases by cell of side ``cell`` (memory locality of the pair
