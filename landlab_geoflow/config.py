@@ -183,7 +183,7 @@ def _convert(cfg_path, sec, key, spec: Key, value, base: Path, check_files: bool
             raise err(f"file not found: {p}{where}")
         return p
     if (
-        (kind == "thickness" or spec.raster)
+        (kind == "thickness" or bool(spec.raster_field))
         and isinstance(value, str)
         and not QUANTITY.match(value)
     ):

@@ -19,7 +19,7 @@ from landlab_geoflow.cases.registry import builtin_cases
 from landlab_geoflow.run_folder import GEOTIFFS
 from landlab_geoflow.terrain_io import GeoReference, write_geotiff
 
-EXPECTED_TIFS = sorted(set(GEOTIFFS) - {"maximum_pore_pressure_ratio.tif"})
+EXPECTED_TIFS = sorted(set(GEOTIFFS) - {"maximum_pore_pressure_ratio.tif", "erosion_depth.tif"})
 
 
 def _main(capsys, *argv):

@@ -168,3 +168,40 @@ def test_bad_entrainment_inputs():
         Entrainment(grid, flow=flow, erodible_depth=1.0)
     with pytest.raises(ValueError, match="needs the SPHTwoPhaseFlow"):
         Entrainment(grid)
+
+
+def test_geoflow_run_with_entrainment_writes_the_new_bed(tmp_path, capsys):
+    import json
+
+    import rasterio
+    from geoflow_fixtures import CONFIG, tiny_grid, write_config
+
+    from landlab_geoflow import cli
+    from landlab_geoflow.terrain_io import GeoReference, write_geotiff
+
+    g = tiny_grid()
+    soil = np.where(g.x_of_node - g.x_of_node[0] < 40.0, 0.4, 0.0)
+    write_geotiff(g, soil, tmp_path / "soil.tif", GeoReference.from_grid(g, crs="EPSG:32614"))
+    text = CONFIG + ('\n[entrainment]\ngrowth_rate = "0.05 1/m"\nerodible_depth = "soil.tif"\n'
+                     "bed_porosity = 0.35\ndeposit = true\n")  # fmt: skip
+    cfg = write_config(tmp_path, text)
+    out = tmp_path / "run"
+    assert cli.main(["run", str(cfg), "--out", str(out)]) == 0, capsys.readouterr().err
+    for name in ("erosion_depth.tif", "deposit_thickness.tif", "topography_after.tif"):
+        assert (out / name).is_file()
+    res = json.loads((out / "run.json").read_text())["results"]
+    assert res["entrained_solid_volume_m3"] > 0.0
+    assert abs(res["volume_balance_error"]) < 1e-12
+    assert res["deposited_solid_volume_m3"] == pytest.approx(res["final_solid_volume_m3"])
+    with rasterio.open(out / "erosion_depth.tif") as src:
+        eroded = src.read(1)[::-1].reshape(-1)
+    assert eroded.max() <= 0.4 + 1e-6 and eroded[soil == 0.0].max() == 0.0
+    with rasterio.open(out / "topography_after.tif") as src:
+        after = src.read(1)[::-1].reshape(-1)
+    with rasterio.open(out / "deposit_thickness.tif") as src:
+        deposit = src.read(1)[::-1].reshape(-1)
+    z0 = g.at_node["topographic__elevation"]
+    np.testing.assert_allclose(after, z0 - eroded + deposit, atol=1e-4)  # float32 rasters
+    bad = write_config(tmp_path, CONFIG + "\n[entrainment]\ngrowth_rate = 0.05\n", "bad.toml")
+    assert cli.main(["run", str(bad), "--out", str(tmp_path / "bad")]) == 2
+    assert "entrainment.erodible_depth: required" in capsys.readouterr().err
