@@ -55,3 +55,19 @@ def test_readme_coupled_example_runs(capsys):
     total = flow.water_volume + flow.outflow_water_volume + screen.drained_water_volume
     assert abs(total - released) <= 1e-10 * released
     capsys.readouterr()
+
+
+def test_readme_map_and_entrainment_example_runs(capsys):
+    """The fourth example continues the second: a friction map and entrainment."""
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    ns: dict = {}
+    exec(compile(blocks[1] + "\n" + blocks[3], "README.md", "exec"), ns)
+    ent, grid = ns["ent"], ns["grid"]
+    assert ent.entrained_solid_volume > 0.0
+    b = ent.budget
+    assert abs(b["solid_balance"]) <= 1e-12 * b["released_solid"]
+    assert grid.at_node["debris_flow__erosion_depth"].max() <= 0.5 + 1e-12
+    capsys.readouterr()
