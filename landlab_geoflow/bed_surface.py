@@ -142,7 +142,8 @@ class BedSurface:
         reach = self.WINDOW_REACH
         a0, a1 = max(r0 - 2 * reach, 0), min(r1 + 2 * reach, nr)
         b0, b1 = max(c0 - 2 * reach, 0), min(c1 + 2 * reach, nc)
-        z = np.array(g.at_node[self._name], dtype=np.float64).reshape(nr, nc)[a0:a1, b0:b1]
+        z = np.array(np.asarray(g.at_node[self._name]).reshape(nr, nc)[a0:a1, b0:b1],
+                     dtype=np.float64)  # fmt: skip
         closed = self.closed[a0:a1, b0:b1]
         z[closed] = 0.0
         if not np.all(np.isfinite(z)):

@@ -115,6 +115,7 @@ class RunConfig:
     name: str
     sections: dict = field(default_factory=dict)
     builtin: bool = False
+    given: frozenset = frozenset()  # the dotted keys the file (or an override) set
 
     def __getitem__(self, section):
         return self.sections[section]
@@ -289,6 +290,7 @@ def load_config(
     base = repository_root() if builtin else path.parent
     known_sections = [s for s in SCHEMA if s]
     sections: dict[str, dict] = {s: {} for s in SCHEMA}
+    given = set()
     all_keys = _all_keys()
     for sec_name, body in raw.items():
         if isinstance(body, dict):
@@ -313,6 +315,7 @@ def load_config(
                     more = f"; did you mean [{all_keys[other]}] {other!r}?" if other else ""
                 raise ConfigError(f"{path}: {_where(sec, key)}: unknown key{more}")
             sections[sec][key] = _convert(path, sec, key, schema[key], value, base, check_files)
+            given.add(_where(sec, key))
     for sec, keys in SCHEMA.items():
         for key, spec in keys.items():
             if key not in sections[sec]:
@@ -322,7 +325,8 @@ def load_config(
     if "screen" not in raw:
         sections["screen"]["mask"] = None
     name = sections[""].pop("name") or path.stem
-    cfg = RunConfig(path=path, name=name, sections=sections, builtin=builtin)
+    cfg = RunConfig(path=path, name=name, sections=sections, builtin=builtin,
+                    given=frozenset(given))  # fmt: skip
     validate(cfg)
     return cfg
 
@@ -380,6 +384,9 @@ def validate_release(cfg: RunConfig) -> str:
     return mode
 
 
+ENTRAINMENT = "entrainment.growth_rate"  # the key that switches entrainment on
+
+
 def validate(cfg: RunConfig) -> RunConfig:
     """Cross-key checks of a loaded config (called by :func:`load_config`).
 
@@ -418,9 +425,12 @@ def validate(cfg: RunConfig) -> RunConfig:
     ent = cfg["entrainment"]
     if ent["growth_rate"] is not None and ent["erodible_depth"] is None:
         raise cfg.error("entrainment.erodible_depth", "required with entrainment.growth_rate")
-    if ent["growth_rate"] is None and (ent["erodible_depth"] is not None or ent["deposit"]):
-        raise cfg.error("entrainment.growth_rate", "required for entrainment (the other "
-                        "[entrainment] keys do nothing without it)")  # fmt: skip
+    others = sorted(
+        k for k in cfg.given if k.startswith("entrainment.") and k != "entrainment.growth_rate"
+    )
+    if ent["growth_rate"] is None and others:
+        raise cfg.error("entrainment.growth_rate", f"required with {', '.join(others)} (they "
+                        "do nothing without it)")  # fmt: skip
     end = run["end_time"]
     if run["output_times"] is not None and run["output_times"][-1] > end:
         raise cfg.error("run.output_times", f"times must not exceed run.end_time ({end:g} s)")

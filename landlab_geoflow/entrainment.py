@@ -46,12 +46,12 @@ Examples
 ...     _ = flow.run_one_step(0.2), ent.run_one_step(0.2)
 >>> b = ent.budget
 >>> round(b["entrained_solid"], 4), round(b["entrained_water"], 4)
-(0.1663, 0.1109)
+(0.1635, 0.109)
 >>> round(b["solid_balance"], 12), round(b["water_balance"], 12)
 (0.0, 0.0)
 >>> eroded = float(np.sum(grid.at_node["debris_flow__erosion_depth"]))
 >>> round(eroded, 4), round(b["entrained_bulk"], 4)  # node area 1 m2
-(0.2772, 0.2772)
+(0.2725, 0.2725)
 """
 
 from __future__ import annotations
@@ -79,12 +79,13 @@ class Entrainment(Component):
         The flow's grid; ``topographic__elevation`` is lowered where the flow erodes.
     flow : SPHTwoPhaseFlow
         The flow that erodes and carries the entrained material.
-    growth_rate : float, str or array_like
-        ``E_s`` (1/m, >= 0): number, node field name or node array.
-    erodible_depth : float, str or array_like
-        Depth of erodible bed (m, >= 0). A field name (default ``soil__depth``) is
-        lowered in place; a number or an array is copied into ``soil__depth`` (which
-        must not exist yet).
+    growth_rate : float, str, array_like or None
+        ``E_s`` (1/m, >= 0): number, node field name or node array; None (default):
+        no erosion.
+    erodible_depth : float, str, array_like or None
+        Depth of erodible bed (m, >= 0). A field name (None, the default: the field
+        ``soil__depth``) is lowered in place; a number or an array is copied into
+        ``soil__depth`` (which must not exist yet).
     bed_porosity : float, str or array_like
         ``n_b`` of the erodible bed, in [0, 1).
     bed_saturation : float, str or array_like
@@ -137,8 +138,8 @@ class Entrainment(Component):
         self,
         grid,
         flow=None,
-        growth_rate=0.0,
-        erodible_depth=ERODIBLE_DEPTH,
+        growth_rate=None,
+        erodible_depth=None,
         bed_porosity=0.3,
         bed_saturation=1.0,
     ):
@@ -148,10 +149,13 @@ class Entrainment(Component):
             raise ValueError("flow: the flow must run on the same grid")
         if flow.parameters.slope is not None:
             raise ValueError("flow: Entrainment needs a DEM bed (not bed_slope_angle)")
+        if erodible_depth is None:
+            erodible_depth = ERODIBLE_DEPTH
         if isinstance(erodible_depth, str) and erodible_depth not in grid.at_node:
             raise ValueError(f"erodible_depth: no node field named {erodible_depth!r} on the grid")
         super().__init__(grid)
         self._flow = flow
+        growth_rate = 0.0 if growth_rate is None else growth_rate
         self._es = self._map("growth_rate", growth_rate, lambda v: v >= 0.0, ">= 0 1/m")
         self._nb = self._map(
             "bed_porosity", bed_porosity, lambda v: (v >= 0) & (v < 1), "in [0, 1)"
@@ -160,7 +164,7 @@ class Entrainment(Component):
                              "in [0, 1]")  # fmt: skip
         depth = node_parameter(grid, "erodible_depth", erodible_depth)
         if not isinstance(depth, NodeMap):
-            depth = NodeMap(np.full(grid.number_of_nodes, depth))
+            depth = NodeMap(np.full(grid.number_of_nodes, depth))  # copied into the field
         check_open_nodes(grid, "erodible_depth", depth, lambda v: v >= 0.0, ">= 0 m")
         if depth.field is None:
             if ERODIBLE_DEPTH in grid.at_node:
@@ -168,14 +172,20 @@ class Entrainment(Component):
                     f"erodible_depth: the grid already has {ERODIBLE_DEPTH!r}; pass its name"
                 )
             grid.add_field(ERODIBLE_DEPTH, depth.values.copy(), at="node", units="m")
-            depth = NodeMap(grid.at_node[ERODIBLE_DEPTH], ERODIBLE_DEPTH)
-        self._depth = depth.values
+            depth = NodeMap(field=ERODIBLE_DEPTH, grid=grid)
+        self._depth_field = depth.field
         self.initialize_output_fields()
         self._released = (flow.solid_volume + flow.outflow_solid_volume,
                           flow.water_volume + flow.outflow_water_volume)  # fmt: skip
         self._entrained = np.zeros(3)  # solid, water, bulk (m3)
         self._deposited = np.zeros(2)  # solid, water (m3)
+        self._pending = {}  # node -> entrained water too little for a particle (m3)
         self._new_water = 0
+
+    @property
+    def _depth(self):
+        """The erodible depth field (looked up by name: a replaced field is followed)."""
+        return self._grid.at_node[self._depth_field]
 
     def _map(self, name, value, ok, allowed):
         v = node_parameter(self._grid, name, value)
@@ -221,10 +231,13 @@ class Entrainment(Component):
     def budget(self) -> dict:
         """Volumes (m3) per phase: ``released_*`` (when this component was built),
         ``entrained_*``, ``in_flow_*``, ``outflow_*``, ``deposited_*``, the
-        ``entrained_bulk`` bed volume, and ``*_balance`` = released + entrained -
-        in flow - outflow - deposited (0 to round-off without drainage screens)."""
+        ``entrained_bulk`` bed volume, ``pending_water`` (eroded pore water at nodes
+        without water particles, less than 1 nm there: it joins the flow later), and
+        ``*_balance`` = released + entrained - in flow - outflow - deposited (0 to
+        round-off without drainage screens)."""
         f = self._flow
-        out = {"entrained_bulk": float(self._entrained[2])}
+        out = {"entrained_bulk": float(self._entrained[2]),
+               "pending_water": float(sum(self._pending.values()))}  # fmt: skip
         for k, (phase, vol, outflow) in enumerate((
             ("solid", f.solid_volume, f.outflow_solid_volume),
             ("water", f.water_volume, f.outflow_water_volume),
@@ -236,12 +249,11 @@ class Entrainment(Component):
                         f"{phase}_balance": r + e - vol - outflow - d})  # fmt: skip
         return out
 
-    def _values(self, v, window):
-        """Node values of a parameter over the window (2-D)."""
-        g = self._grid
+    def _values(self, v, window, shape):
+        """Node values of a parameter over the window (2-D, of ``shape``)."""
         if isinstance(v, NodeMap):
-            return np.asarray(v.values, dtype=np.float64).reshape(g.shape)[window]
-        return np.full(g.shape, float(v))[window]
+            return np.asarray(v.values, dtype=np.float64).reshape(self._grid.shape)[window]
+        return np.full(shape, float(v))
 
     def run_one_step(self, dt):
         """Erode over ``dt`` seconds at the flow's present state; returns ``dt``."""
@@ -260,34 +272,40 @@ class Entrainment(Component):
         win = (rows, cols)
         x0 = float(g.x_of_node[0]) + cols.start * g.dx
         y0 = float(g.y_of_node[0]) + rows.start * g.dy
-        closed = np.ascontiguousarray((g.status_at_node == NodeStatus.CLOSED).reshape(g.shape)[win])
+        closed = np.ascontiguousarray(g.status_at_node.reshape(g.shape)[win] == NodeStatus.CLOSED)
+        shape = closed.shape
         sx, sy = np.ascontiguousarray(s.x), np.ascontiguousarray(s.y)
         geo = (x0, y0, g.dx, g.dy, closed, perx, pery)
         if isinstance(self._es, NodeMap):
-            es = bilinear_at_points(np.ascontiguousarray(self._values(self._es, win)), sx, sy, *geo)
+            es_nodes = np.ascontiguousarray(self._values(self._es, win, shape))
+            es = bilinear_at_points(es_nodes, sx, sy, *geo)
         else:
             es = np.full(s.size, self._es)
+        # the solid's speed along the bed after the step (the stage's bed, final velocities)
+        slope_v = d.bx * s.vx + d.by * s.vy
+        speed = np.sqrt(s.vx * s.vx + s.vy * s.vy + slope_v * slope_v)
         with np.errstate(divide="ignore", invalid="ignore"):
-            req = np.where(d.hp > 0.0, es * d.speed3 * s.volume * d.h / d.hp * dt, 0.0)
+            req = np.where(d.hp > 0.0, es * speed * s.volume * d.h / d.hp * dt, 0.0)
         if not np.any(req > 0.0):
             return dt
         area = g.dx * g.dy
         depth = self._depth.reshape(g.shape)[win]
-        asked = np.zeros(depth.shape)
+        asked = np.zeros(shape)
         scatter_bilinear(sx, sy, np.ascontiguousarray(req), *geo, asked)
         avail = np.maximum(depth, 0.0) * area
-        grant = np.where(asked > avail, avail / np.where(asked > 0.0, asked, 1.0), 1.0)
-        bulk = grant * asked  # bulk volume eroded at each node (m3)
+        emptied = asked > avail  # these nodes grant all they hold, the others all asked
+        grant = np.where(emptied, avail / np.where(asked > 0.0, asked, 1.0), 1.0)
+        bulk = np.where(emptied, avail, asked)  # bulk volume eroded at each node (m3)
         if not np.any(bulk > 0.0):
             return dt
-        nb, sb = self._values(self._nb, win), self._values(self._sb, win)
+        nb, sb = self._values(self._nb, win, shape), self._values(self._sb, win, shape)
         solid_share = np.ascontiguousarray(grant * (1.0 - nb))
         d_solid = req * bilinear_at_points(solid_share, sx, sy, *geo)
         water_at = nb * sb * bulk  # pore water of the eroded bed, per node (m3)
-        d_water, new_water = self._share_water(water_at, geo)
+        d_water, new_water = self._share_water(water_at, geo, rows.start, cols.start)
         # the bed: lower the erodible depth and the topography by the eroded depth
         dz = bulk / area
-        depth[:] = np.where(bulk >= avail, 0.0, depth - dz)
+        depth[:] = np.where(emptied, 0.0, depth - dz)
         g.at_node["topographic__elevation"].reshape(g.shape)[win] -= dz
         g.at_node["debris_flow__erosion_depth"].reshape(g.shape)[win] += dz
         jj, ii = np.nonzero(bulk > 0.0)
@@ -298,10 +316,21 @@ class Entrainment(Component):
         f.add_material(solid_volume=d_solid, water_volume=d_water, new_water=new_water)
         return dt
 
-    def _share_water(self, water_at, geo):
-        """Each node's entrained water to the water particles over it (by volume and
-        weight), or to a new water particle at the node where none is."""
-        f = self._flow
+    #: Entrained water (m per node area) below which no new particle is made: it waits
+    #: at its node (``pending_water``) until more joins it or a water particle comes.
+    MIN_NEW_WATER = 1e-9
+
+    def _share_water(self, water_at, geo, r0, c0):
+        """Each node's entrained water (with the water pending there) to the water
+        particles over it (by volume and weight), or to a new water particle at the node
+        where none is; less than :attr:`MIN_NEW_WATER` there waits (``_pending``)."""
+        f, g = self._flow, self._grid
+        nc = g.shape[1]
+        nr_w, nc_w = water_at.shape
+        for node in list(self._pending):  # pending water of the window's nodes joins
+            r, c = divmod(node, nc)
+            if r0 <= r < r0 + nr_w and c0 <= c < c0 + nc_w:
+                water_at[r - r0, c - c0] += self._pending.pop(node)
         w = f.water_particles
         held = np.zeros(water_at.shape)
         wx, wy = np.ascontiguousarray(w.x), np.ascontiguousarray(w.y)
@@ -311,7 +340,11 @@ class Entrainment(Component):
         d_water = np.zeros(w.size)
         if w.size:
             d_water = w.volume * bilinear_at_points(np.ascontiguousarray(per_volume), wx, wy, *geo)
-        jj, ii = np.nonzero((water_at > 0.0) & (held <= 0.0))
+        alone = (water_at > 0.0) & (held <= 0.0)
+        big = alone & (water_at >= self.MIN_NEW_WATER * g.dx * g.dy)
+        for jj, ii in zip(*np.nonzero(alone & ~big), strict=True):
+            self._pending[int((r0 + jj) * nc + c0 + ii)] = float(water_at[jj, ii])
+        jj, ii = np.nonzero(big)
         x0, y0, dx, dy = geo[:4]
         new = (x0 + ii * dx, y0 + jj * dy, water_at[jj, ii])
         return d_water, new
@@ -331,7 +364,7 @@ class Entrainment(Component):
         thick = np.where(g.status_at_node == NodeStatus.CLOSED, 0.0, thick)
         g.at_node["debris_flow_deposit__thickness"][:] = thick
         g.at_node["topographic__elevation"][:] += thick
-        self._depth += thick
+        self._depth[:] += thick
         taken = f.take_all_particles()
         self._deposited += taken
         f.update_bed()

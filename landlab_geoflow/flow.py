@@ -525,20 +525,32 @@ class SPHTwoPhaseFlow(Component):
         velocity falls by ``V / (V + dV)``). The flow's volumes grow by exactly the
         totals added; heights and forces are re-evaluated.
         """
-        st, prm = self._state, self._params
-        if solid_volume is not None:
-            st.add_volume("s", solid_volume)
-        if water_volume is not None:
-            st.add_volume("w", water_volume)
+        st, prm, g = self._state, self._params, self._grid
+        for key, dv in (("s", solid_volume), ("w", water_volume)):  # all checked first
+            p = st.phase(key)
+            if dv is not None and np.shape(dv) != (p.size,):
+                raise ValueError(f"volume needs one value per {p.phase} particle ({p.size})")
         if new_water is not None:
             x, y, v = (np.ascontiguousarray(a, dtype=np.float64) for a in new_water)
             if not (x.shape == y.shape == v.shape) or x.ndim != 1:
                 raise ValueError("new_water: x, y and volume must be 1-D arrays of equal length")
             if not np.all(np.isfinite(v)) or np.any(v <= 0.0):
                 raise ValueError("new_water: volumes must be finite and positive")
-            if x.size:
-                dp = prm.particle_spacing
-                st.add_water(x, y, v, v / dp**2, np.full(x.size, prm.smoothing_ratio * dp))
+            col = np.rint((x - g.x_of_node[0]) / g.dx)
+            row = np.rint((y - g.y_of_node[0]) / g.dy)
+            nr, nc = g.shape
+            inside = (col >= 0) & (col < nc) & (row >= 0) & (row < nr)
+            if not inside.all() or np.any(
+                self._domain.closed[row.astype(np.int64), col.astype(np.int64)]
+            ):
+                raise ValueError("new_water: every point must lie on the grid, over an open node")
+        if solid_volume is not None:
+            st.add_volume("s", solid_volume)
+        if water_volume is not None:
+            st.add_volume("w", water_volume)
+        if new_water is not None and x.size:
+            dp = prm.particle_spacing
+            st.add_water(x, y, v, v / dp**2, np.full(x.size, prm.smoothing_ratio * dp))
         self._update_stage()
         self._push_to_grid()
 
@@ -566,6 +578,8 @@ class SPHTwoPhaseFlow(Component):
         bed = self._domain.bed
         if bed is None:
             raise ValueError("update_bed: bed-fitted mode (bed_slope_angle) has no DEM bed")
+        if any(sl is not None and sl.step not in (None, 1) for sl in (rows, cols)):
+            raise ValueError("update_bed: rows and cols must be slices of step 1")
         if rows is None or cols is None:
             bed.refresh()
         else:

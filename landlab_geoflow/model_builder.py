@@ -84,8 +84,8 @@ class BuildError(ValueError):
     Attributes
     ----------
     part : str
-        The builder part: ``flow``, ``closure``, ``dewatering``, ``consolidation``
-        or ``screen``.
+        The builder part: ``flow``, ``closure``, ``dewatering``, ``consolidation``,
+        ``screen`` or ``entrainment``.
     component : str
         The class name of the component that refused.
     """
@@ -116,6 +116,9 @@ class ModelParameters:
     screen : dict or None
         Keyword arguments of :class:`~landlab_geoflow.drainage_screen.DrainageScreen`
         (the grid holds ``drainage_screen__mask``); ``None``: not run.
+    entrainment : dict or None
+        Keyword arguments of :class:`~landlab_geoflow.entrainment.Entrainment`;
+        ``None``: not run.
     """
 
     flow: dict = field(default_factory=dict)

@@ -49,6 +49,7 @@ from .model_builder import build_components
 from .model_inputs import Inputs, points_in_polygons, prepare_inputs, sha256
 from .results import CaseResult
 from .runout import runout_distance, thalweg_distance_at_nodes
+from .solver.grid_output import OUTPUT_FIELDS
 
 __all__ = [
     "Inputs",
@@ -278,8 +279,8 @@ def run_config(
 
 def _entrainment_summary(cfg, grid, flow, ent) -> dict:
     """Entrained and eroded volumes; with ``entrainment.deposit`` the flow's final
-    depth becomes bed (the ``debris_flow__*_depth`` fields keep the final flow, for the
-    run folder's deposit rasters)."""
+    depth becomes bed (the flow's node fields keep its final state, for the run folder's
+    rasters and map)."""
     erosion = grid.at_node["debris_flow__erosion_depth"]
     out = {
         "entrained_solid_volume_m3": ent.entrained_solid_volume,
@@ -291,8 +292,7 @@ def _entrainment_summary(cfg, grid, flow, ent) -> dict:
         "deposited_to_bed": bool(cfg.get("entrainment.deposit")),
     }
     if cfg.get("entrainment.deposit"):
-        keep = {k: grid.at_node[k].copy() for k in ("debris_flow__solid_depth",
-                                                    "debris_flow__water_depth")}  # fmt: skip
+        keep = {k: grid.at_node[k].copy() for k in OUTPUT_FIELDS}
         solid, water = ent.deposit()
         for k, v in keep.items():
             grid.at_node[k][:] = v

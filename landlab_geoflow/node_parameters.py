@@ -35,11 +35,18 @@ __all__ = ["NodeMap", "check_open_nodes", "node_parameter"]
 
 @dataclass(frozen=True, eq=False)
 class NodeMap:
-    """A parameter given per node: ``values`` (one per node; the field itself when
-    given by name) and ``field`` (that name, or None for an array)."""
+    """A parameter given per node: an ``array`` (one value per node), or the name of a
+    node ``field`` of ``grid``, looked up at every use (so a field that a coupled model
+    changes in place, or replaces, is followed)."""
 
-    values: np.ndarray
+    array: np.ndarray | None = None
     field: str | None = None
+    grid: object = None
+
+    @property
+    def values(self) -> np.ndarray:
+        """The node values now: the field itself when named, else the array."""
+        return self.grid.at_node[self.field] if self.field else self.array
 
     @property
     def source(self) -> str:
@@ -67,7 +74,7 @@ def node_parameter(grid, name: str, value):
         arr = grid.at_node[value]
         if not np.issubdtype(arr.dtype, np.number):
             raise ValueError(f"{name}: node field {value!r} is not numeric ({arr.dtype})")
-        return NodeMap(arr, value)
+        return NodeMap(field=value, grid=grid)
     if isinstance(value, bool):
         raise ValueError(f"{name} must be a number, got {value!r}")
     arr = np.asarray(value)

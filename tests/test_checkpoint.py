@@ -233,3 +233,24 @@ def test_ctrl_c_keeps_a_checkpointed_folder_only_after_a_checkpoint(tmp_path, ca
     rc, _, err = _main(capsys, "run", cfg, "--out", out)
     assert rc == 130 and "no run folder written" in err
     assert not out.exists()
+
+
+def test_entrainment_resumes_identically(tmp_path):
+    """The eroded bed, the entrained tallies and the pending water go through a checkpoint."""
+    from landlab_geoflow.config import load_config
+    from landlab_geoflow.model_setup import resume_run, run_config
+
+    text = CHECKPOINTED.replace('end_time = "60 s"', 'end_time = "8 s"') + (
+        '\n[entrainment]\ngrowth_rate = "0.05 1/m"\nerodible_depth = "0.3 m"\ndeposit = true\n'
+    )
+    cfg = load_config(write_config(tmp_path, text))
+    full = run_config(cfg, checkpoint_dir=tmp_path / "cp", progress=False)
+    assert read_checkpoint(tmp_path / "cp").loop.t < full.summary["end_time_s"]
+    again = resume_run(tmp_path / "cp", progress=False)
+    for key in ("entrained_solid_volume_m3", "entrained_water_volume_m3",
+                "deposited_solid_volume_m3", "volume_balance_error", "steps"):  # fmt: skip
+        assert again.summary[key] == full.summary[key], key
+    assert full.summary["entrained_solid_volume_m3"] > 0.0
+    for name in ("topographic__elevation", "soil__depth", "debris_flow__erosion_depth",
+                 "debris_flow_deposit__thickness", "debris_flow__maximum_depth"):  # fmt: skip
+        assert np.array_equal(again.grid.at_node[name], full.grid.at_node[name]), name

@@ -120,7 +120,8 @@ def test_volumes_balance_and_the_deposit_becomes_bed(water):
         assert abs(b[f"{phase}_balance"]) <= 1e-12 * b["released_solid"]
     lowered = float(np.sum(z0 - grid.at_node["topographic__elevation"]))
     assert lowered == pytest.approx(b["entrained_bulk"], rel=1e-12)
-    assert b["entrained_water"] == pytest.approx(b["entrained_bulk"] * 0.35 * 0.8, rel=1e-12)
+    water = b["entrained_water"] + b["pending_water"]  # pending: < 1 nm at nodes without water
+    assert water == pytest.approx(b["entrained_bulk"] * 0.35 * 0.8, rel=1e-12)
     assert b["entrained_solid"] == pytest.approx(b["entrained_bulk"] * 0.65, rel=1e-12)
     if not water:  # a dry flow gets the bed's pore water as new particles
         assert ent.new_water_particles > 0 and flow.water_particles.size > 0
@@ -205,3 +206,8 @@ def test_geoflow_run_with_entrainment_writes_the_new_bed(tmp_path, capsys):
     bad = write_config(tmp_path, CONFIG + "\n[entrainment]\ngrowth_rate = 0.05\n", "bad.toml")
     assert cli.main(["run", str(bad), "--out", str(tmp_path / "bad")]) == 2
     assert "entrainment.erodible_depth: required" in capsys.readouterr().err
+    bad = write_config(tmp_path, CONFIG + "\n[entrainment]\nbed_porosity = 0.3\n", "bad2.toml")
+    assert cli.main(["run", str(bad), "--out", str(tmp_path / "bad2")]) == 2
+    assert "entrainment.growth_rate: required with entrainment.bed_porosity" in (
+        capsys.readouterr().err
+    )

@@ -12,7 +12,13 @@ import inspect
 
 import pytest
 
-from landlab_geoflow import Dewatering, DrainageScreen, PoreConsolidation, SPHTwoPhaseFlow
+from landlab_geoflow import (
+    Dewatering,
+    DrainageScreen,
+    Entrainment,
+    PoreConsolidation,
+    SPHTwoPhaseFlow,
+)
 from landlab_geoflow.parameters import (
     CONSOLIDATION_SCHEMES,
     DEFAULT_MIN_POROSITY,
@@ -26,6 +32,7 @@ RECEIVERS = {
     "closure": Dewatering.__init__,
     "consolidation": PoreConsolidation.__init__,
     "screen": DrainageScreen.__init__,
+    "entrainment": Entrainment.__init__,
 }
 
 
