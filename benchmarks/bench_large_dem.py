@@ -5,7 +5,10 @@ it), written as a float32 GeoTIFF, and a square release of 1 m (60 % solid) of
 about 10,000 particles per phase near the top of the valley; the run goes through
 the same path as ``geoflow run`` (``load_config``, ``prepare_inputs``, ``run_config``)
 for ``--steps`` steps (``run.end_time`` large, no deposition stop, the output times
-0 and the end). Each size runs in its own process, one after the other, and reports:
+0 and the end), with ``[dem] window`` set to ``--window`` (``auto``: the DEM is read
+over the release grown by 1 km when it has more than 4e6 nodes; ``full``: all of it).
+The inputs are written by one process and each size runs in another, one after the
+other (so the peak RSS is the run's alone), and reports:
 peak RSS (``ru_maxrss``), the DEM's own size (float64, N^2 x 8 bytes), where the
 memory goes (node fields, the bed's Hermite patches, the Landlab grid's own arrays,
 the snapshots), set-up seconds, and the mean wall time per step over the last half
@@ -13,7 +16,7 @@ of the steps (the per-step cost must not grow with the DEM).
 
 Run (from the repository root, on an idle machine)::
 
-    python benchmarks/bench_large_dem.py --sizes 1000 2500 5000 --steps 100
+    python benchmarks/bench_large_dem.py --sizes 1000 2500 5000 --steps 100 --window auto
 """
 
 from __future__ import annotations
@@ -57,7 +60,7 @@ def _nbytes(obj, seen) -> int:
     return total
 
 
-def _write_inputs(folder: Path, n: int, dx: float = 5.0):
+def _write_inputs(folder: Path, n: int, window: str, dx: float = 5.0):
     import rasterio
     from rasterio.transform import from_origin
 
@@ -80,6 +83,7 @@ def _write_inputs(folder: Path, n: int, dx: float = 5.0):
 name = "large_{n}"
 [dem]
 path = "dem.tif"
+window = "{window}"
 [release]
 polygon = "release.geojson"
 thickness = "1 m"
@@ -98,18 +102,15 @@ output_times = ["0 s", "1 h"]
 """)
 
 
-def worker(n: int, steps: int) -> dict:
+def worker(n: int, steps: int, folder: Path) -> dict:
     from landlab_geoflow.config import load_config
     from landlab_geoflow.model_setup import _start
 
-    with tempfile.TemporaryDirectory() as d:
-        folder = Path(d)
-        _write_inputs(folder, n)
-        rss_inputs = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-        t0 = time.perf_counter()
-        cfg = load_config(folder / "run.toml")
-        ctx = _start(cfg, None)
-        setup = time.perf_counter() - t0
+    rss_inputs = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    t0 = time.perf_counter()
+    cfg = load_config(folder / "run.toml")
+    ctx = _start(cfg, None)
+    setup = time.perf_counter() - t0
     rss_setup = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     loop, flow, grid = ctx.loop, ctx.comps["flow"], ctx.inputs.grid
     times = []
@@ -136,6 +137,8 @@ def worker(n: int, steps: int) -> dict:
     grid_own = _nbytes(grid, seen)
     return dict(
         nodes=n * n,
+        window=cfg.get("dem.window"),
+        grid_nodes=int(grid.number_of_nodes),
         dem_mb=n * n * 8 / 1e6,
         particles_per_phase=int(flow.solid_particles.size),
         setup_s=setup,
@@ -143,7 +146,7 @@ def worker(n: int, steps: int) -> dict:
         run_s=wall,
         step_ms_last_half=1e3 * float(np.mean(half)) if half.size else None,
         peak_rss_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-        rss_after_inputs_written_mb=rss_inputs,
+        rss_after_imports_mb=rss_inputs,
         rss_after_setup_mb=rss_setup,
         node_fields_mb=fields / 1e6,
         node_field_count=len(grid.at_node),
@@ -157,14 +160,23 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[1000, 2500, 5000])
     ap.add_argument("--steps", type=int, default=100)
+    ap.add_argument("--window", choices=("auto", "full"), default="auto")
     ap.add_argument("--worker", type=int, help=argparse.SUPPRESS)
+    ap.add_argument("--write", type=int, help=argparse.SUPPRESS)
+    ap.add_argument("--folder", type=Path, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.write:
+        _write_inputs(args.folder, args.write, args.window)
+        return
     if args.worker:
-        print("RESULT " + json.dumps(worker(args.worker, args.steps)), flush=True)
+        print("RESULT " + json.dumps(worker(args.worker, args.steps, args.folder)), flush=True)
         return
     for n in args.sizes:
-        p = subprocess.run([sys.executable, __file__, "--worker", str(n), "--steps",
-                            str(args.steps)], capture_output=True, text=True)  # fmt: skip
+        with tempfile.TemporaryDirectory() as d:
+            base = [sys.executable, __file__, "--folder", d, "--window", args.window]
+            subprocess.run([*base, "--write", str(n)], check=True)
+            p = subprocess.run([*base, "--worker", str(n), "--steps", str(args.steps)],
+                               capture_output=True, text=True)  # fmt: skip
         lines = [ln for ln in p.stdout.splitlines() if ln.startswith("RESULT ")]
         if p.returncode or not lines:
             print(json.dumps(dict(nodes=n * n, error=p.stderr.strip().splitlines()[-1:])))

@@ -28,6 +28,7 @@ from landlab import NodeStatus
 
 from .config import RunConfig, validate_release
 from .config import one_line as _one_line
+from .dem_window import choose_window
 from .parameters import raster_fields
 from .particles import RELEASE_SOLID, RELEASE_WATER
 
@@ -213,7 +214,7 @@ def read_thalweg(cfg: RunConfig, key: str = "runout.thalweg") -> np.ndarray:
     return np.column_stack([x, y, s])
 
 
-def prepare_inputs(cfg: RunConfig) -> Inputs:
+def prepare_inputs(cfg: RunConfig, window_margin=None) -> Inputs:
     """Read the DEM and build the release, screen and thalweg of ``cfg``.
 
     Raises
@@ -221,6 +222,10 @@ def prepare_inputs(cfg: RunConfig) -> Inputs:
     ConfigError
         Unreadable DEM or rasters, CRS or extent mismatch, negative thickness,
         release outside the DEM or entirely on nodata.
+
+    A large GeoTIFF DEM is read over a window around the release
+    (:mod:`~landlab_geoflow.dem_window`); ``window_margin`` (m) overrides
+    ``[dem] window_margin``. The window is in ``notes["dem_window"]``.
     """
     from rasterio.crs import CRS
     from rasterio.errors import RasterioError
@@ -229,8 +234,10 @@ def prepare_inputs(cfg: RunConfig) -> Inputs:
 
     files = {"config": cfg.path}
     dem_path = cfg.get("dem.path")
+    window = None
     try:
-        grid, georef = read_dem(dem_path)
+        window = choose_window(cfg, window_margin)
+        grid, georef = read_dem(dem_path, window=window)
     except FileNotFoundError:
         raise cfg.error("dem.path", f"DEM not found: {dem_path}") from None
     except (TerrainFormatError, RasterioError, OSError, ValueError) as e:
@@ -253,6 +260,12 @@ def prepare_inputs(cfg: RunConfig) -> Inputs:
     area = grid.dx * grid.dy
     n = grid.number_of_nodes
     notes = {"release_mode": mode}
+    if window is not None:
+        _, (h, w), r0, c0 = georef.source
+        notes["dem_window"] = {"row_off": int(r0), "col_off": int(c0), "rows": int(window[2]),
+                               "cols": int(window[3]), "dem_rows": int(h), "dem_cols": int(w),
+                               "margin_m": cfg.get("dem.window_margin") if window_margin is None
+                               else float(window_margin)}  # fmt: skip
     if mode == "rasters":
         hs = _read_aligned(cfg, "release.solid_thickness", grid, georef, RELEASE_SOLID).copy()
         hw = _read_aligned(cfg, "release.water_thickness", grid, georef, RELEASE_WATER).copy()

@@ -34,6 +34,7 @@ Examples
 from __future__ import annotations
 
 import pickle
+import sys
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -43,6 +44,7 @@ import numpy as np
 
 from .checkpoint import CheckpointError, read_checkpoint, write_checkpoint
 from .config import RunConfig, output_times
+from .dem_window import WindowGuard, WindowTooSmall, window_edges
 from .driver import DEFAULT_SNAPSHOT_FIELDS, CoupledLoop
 from .failures import FlowFailure
 from .model_builder import build_components
@@ -134,6 +136,17 @@ class _PoreRatioMax:
         np.maximum(block, ru, out=block)
 
 
+class _StepHooks:
+    """The loop's ``on_step``: each hook in turn."""
+
+    def __init__(self, hooks):
+        self.hooks = tuple(hooks)
+
+    def __call__(self, t=None):
+        for h in self.hooks:
+            h(t)
+
+
 @dataclass
 class _RunContext:
     """Everything a run needs to go on: what a checkpoint pickles."""
@@ -157,6 +170,7 @@ def _start(cfg, inputs) -> _RunContext:
     released = (flow.solid_volume, flow.water_volume, flow.solid_particles.size,
                 flow.water_particles.size)  # fmt: skip
     pore_ratio = _PoreRatioMax(flow)
+    guard = WindowGuard(flow, window_edges(inputs.georef))
     run = cfg["run"]
     deposition = run["stop"] == "deposition"
     loop = CoupledLoop(
@@ -168,7 +182,7 @@ def _start(cfg, inputs) -> _RunContext:
         quiet_duration=run["quiet_duration"],
         snapshot_fields=snapshot_fields(cfg, inputs.grid),
         georef=inputs.georef,
-        on_step=pore_ratio,
+        on_step=_StepHooks((pore_ratio, guard)),
     )
     return _RunContext(cfg, inputs, comps, loop, pore_ratio, released,
                        time.perf_counter() - t_setup)  # fmt: skip
@@ -226,7 +240,7 @@ def resume_run(folder, progress: bool | None = None, threads: int | None = None)
         raise CheckpointError(f"{folder}: the checkpoint holds no run")
     ctx.resumed_from.append(float(ctx.loop.t))
     with numba_threads(threads) as n:
-        result = _go(ctx, progress, Path(folder))
+        result = _run_in_window(ctx.cfg, ctx, progress, Path(folder))
     result.summary["threads"] = n
     return result
 
@@ -272,8 +286,29 @@ def run_config(
 
     with numba_threads(threads) as n:
         ctx = _start(cfg, inputs)
-        result = _go(ctx, progress, None if checkpoint_dir is None else Path(checkpoint_dir))
+        cp = None if checkpoint_dir is None else Path(checkpoint_dir)
+        result = _run_in_window(cfg, ctx, progress, cp)
     result.summary["threads"] = n
+    return result
+
+
+def _run_in_window(cfg, ctx, progress, checkpoint_dir):
+    """Run ``ctx`` to its end; where the flow reaches an inner edge of its DEM window
+    (:mod:`~landlab_geoflow.dem_window`), start again with the margin doubled."""
+    restarts = []
+    while True:
+        try:
+            result = _go(ctx, progress, checkpoint_dir)
+            break
+        except WindowTooSmall as e:
+            win = ctx.inputs.notes["dem_window"]
+            margin = 2.0 * win["margin_m"]
+            restarts.append({"time_s": e.time, "side": e.side, "margin_m": win["margin_m"]})
+            print(f"geoflow: {e} (window {win['rows']} x {win['cols']} nodes); starting again "
+                  f"with a {margin:g} m margin", file=sys.stderr)  # fmt: skip
+            ctx = _start(cfg, prepare_inputs(cfg, window_margin=margin))
+    if restarts:
+        result.summary["dem_window_restarts"] = restarts
     return result
 
 

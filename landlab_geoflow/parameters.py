@@ -166,6 +166,15 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "path": Key("path", **_REQ, doc="DEM: GeoTIFF or ESRI ASCII (.asc, optional .prj)"),
         "crs": Key("str", None, doc="CRS to assign to the DEM (overrides the file's)"),
         "bounds": Key("bounds", None, doc="[xmin, ymin, xmax, ymax] window of the DEM (m)"),
+        "window": Key(
+            "str",
+            "auto",
+            choices=("auto", "release", "full"),
+            doc="read a window around the release: auto (DEMs > 4e6 nodes), release, full",
+        ),
+        "window_margin": Key(
+            "length", 1000.0, lo=0.0, lo_open=True, doc="the window's margin around the release"
+        ),
     },
     "release": {
         "solid_thickness": Key("path", doc="raster of vertical solid partial thickness (m)"),

@@ -47,6 +47,7 @@ from affine import Affine
 from landlab import NodeStatus, RasterModelGrid
 from landlab.io import esri_ascii
 from rasterio.crs import CRS
+from rasterio.windows import Window
 
 __all__ = [
     "GeoReference",
@@ -85,6 +86,10 @@ class GeoReference:
         The data type of the source band, used as the default when writing.
     nodata_mask : numpy.ndarray of bool, optional
         Per-node flag (node order), True where the source raster had nodata.
+    source : tuple, optional
+        For a window of a larger raster: ``(transform, shape, row_off, col_off)`` of
+        the whole raster and the window's offset (raster rows, north first), so that
+        other rasters on the whole raster's grid are read over the same window.
     """
 
     crs: CRS | None
@@ -93,6 +98,7 @@ class GeoReference:
     nodata: float | None = None
     dtype: str = "float32"
     nodata_mask: np.ndarray | None = field(default=None, compare=False, repr=False)
+    source: tuple | None = field(default=None, compare=False, repr=False)
 
     @property
     def spacing(self) -> float:
@@ -172,7 +178,7 @@ def _grid_from_rows(data_rows_north_first, transform, name, nodata, grid=None):
     return grid, mask
 
 
-def read_dem(path, name: str = ELEVATION, crs=None, close_nodata: bool = True):
+def read_dem(path, name: str = ELEVATION, crs=None, close_nodata: bool = True, window=None):
     """Read a DEM (GeoTIFF or ESRI ASCII) into a new ``RasterModelGrid``.
 
     Parameters
@@ -187,6 +193,10 @@ def read_dem(path, name: str = ELEVATION, crs=None, close_nodata: bool = True):
         CRS to attach when the file has none (ESRI ASCII without a ``.prj``).
     close_nodata : bool
         Set nodata nodes to ``NodeStatus.CLOSED`` (default).
+    window : tuple of int, optional
+        ``(row_off, col_off, nrows, ncols)`` of the raster (rows north first) to read
+        instead of the whole raster (GeoTIFF only): the grid covers that window and
+        the georeference keeps the whole raster's (``GeoReference.source``).
 
     Returns
     -------
@@ -205,21 +215,31 @@ def read_dem(path, name: str = ELEVATION, crs=None, close_nodata: bool = True):
     if not path.exists():
         raise FileNotFoundError(f"DEM not found: {path}")
     if path.suffix.lower() == ".asc":
+        if window is not None:
+            raise TerrainFormatError(f"{path}: windowed reads need a GeoTIFF, not ESRI ASCII")
         grid, geo = _read_esri_ascii(path, name, crs)
     else:
+        source = None
         with rasterio.open(path) as src:
             if src.count < 1:
                 raise TerrainFormatError(f"{path}: raster has no band")
             _check_transform(src.transform, path)
-            data = src.read(1)
+            if window is None:
+                data = src.read(1)
+                transform = src.transform
+            else:
+                r0, c0, nr, nc = (int(v) for v in window)
+                win = Window(c0, r0, nc, nr)
+                data = src.read(1, window=win)
+                transform = src.window_transform(win)
+                source = (src.transform, (src.height, src.width), r0, c0)
             nodata = src.nodata
             file_crs = src.crs
-            transform = src.transform
             dtype = src.dtypes[0]
         grid, mask = _grid_from_rows(data, transform, name, nodata)
         if file_crs is None and crs is not None:
             file_crs = CRS.from_user_input(crs)
-        geo = GeoReference(file_crs, transform, data.shape, nodata, dtype, mask)
+        geo = GeoReference(file_crs, transform, data.shape, nodata, dtype, mask, source)
     if close_nodata and geo.nodata_mask is not None and geo.nodata_mask.any():
         grid.status_at_node[geo.nodata_mask] = NodeStatus.CLOSED
     return grid, geo
@@ -253,8 +273,10 @@ def read_raster_to_field(grid: RasterModelGrid, path, name: str, georef=None, dt
     """Read a raster aligned with ``grid`` and add it as the node field ``name``.
 
     The raster must have the grid's shape and, when ``georef`` is given, the same
-    transform (to 1e-6 of a pixel). Nodata pixels become 0. Used for release
-    thickness rasters and screen masks.
+    transform (to 1e-6 of a pixel); for a grid on a window of a larger DEM
+    (``georef.source``) a raster on the whole DEM's grid is read over the window.
+    Nodata pixels become 0. Used for release thickness rasters, screen masks and
+    parameter maps.
 
     Returns
     -------
@@ -269,8 +291,18 @@ def read_raster_to_field(grid: RasterModelGrid, path, name: str, georef=None, dt
     else:
         with rasterio.open(path) as src:
             _check_transform(src.transform, path)
-            data = src.read(1)
-            transform = src.transform
+            src_ = None if georef is None else georef.source
+            if (
+                src_ is not None
+                and (src.height, src.width) == tuple(src_[1])
+                and (src.transform.almost_equals(src_[0], precision=1e-6 * georef.spacing))
+            ):  # a raster on the whole DEM's grid: the grid's window of it
+                win = Window(src_[3], src_[2], *georef.shape[::-1])
+                data = src.read(1, window=win)
+                transform = src.window_transform(win)
+            else:
+                data = src.read(1)
+                transform = src.transform
             values = np.flipud(data).reshape(-1).astype(np.float64)
             mask = _nodata_mask(values, src.nodata)
             values[mask] = 0.0
