@@ -160,7 +160,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[1000, 2500, 5000])
     ap.add_argument("--steps", type=int, default=100)
-    ap.add_argument("--window", choices=("auto", "full"), default="auto")
+    ap.add_argument("--window", choices=("auto", "release", "full"), default="auto")
     ap.add_argument("--worker", type=int, help=argparse.SUPPRESS)
     ap.add_argument("--write", type=int, help=argparse.SUPPRESS)
     ap.add_argument("--folder", type=Path, help=argparse.SUPPRESS)
