@@ -41,6 +41,7 @@ from landlab import Component
 
 from .citation import CITATION
 from .grid_transfer import particle_totals_at_nodes, volume_weighted_mean_at_nodes
+from .node_parameters import NodeMap, check_open_nodes, node_parameter
 
 __all__ = ["DrainageScreen"]
 
@@ -60,9 +61,11 @@ class DrainageScreen(Component):
     pore : PoreConsolidation or None
         The consolidation columns; their base is made drained over the screen.
         Without it the drained basal condition is imposed on the flow directly.
-    screen_permeability : float
-        Hydraulic conductivity of the screen (m/s): its discharge per unit area
-        under a unit hydraulic gradient.
+    screen_permeability : float, str or array_like
+        Hydraulic conductivity of the screen (m/s, >= 0): its discharge per unit area
+        under a unit hydraulic gradient. A number, a node field's name or one value
+        per node (screens of several makes, clogged parts); read at the node nearest
+        each particle.
     open_area_ratio : float
         Open fraction of the screen, in (0, 1].
     free_water_drain_time : float or None
@@ -130,8 +133,10 @@ class DrainageScreen(Component):
             raise ValueError("flow: the flow runs on another grid")
         if pore is not None and getattr(pore, "flow", None) is not flow:
             raise ValueError("pore: the PoreConsolidation component belongs to another flow")
-        k = float(screen_permeability)
-        if not (k >= 0.0 and math.isfinite(k)):
+        k = node_parameter(grid, "screen_permeability", screen_permeability)
+        if isinstance(k, NodeMap):
+            check_open_nodes(grid, "screen_permeability", k, lambda v: v >= 0.0, ">= 0 m/s")
+        elif not (k >= 0.0 and math.isfinite(k)):
             raise ValueError(f"screen_permeability must be >= 0 (m/s), got {screen_permeability}")
         phi = float(open_area_ratio)
         if not (0.0 < phi <= 1.0):
@@ -151,7 +156,7 @@ class DrainageScreen(Component):
             raise ValueError(f"{MASK} must hold 0 or 1 only")
         self._flow = flow
         self._pore = pore
-        self._q_screen = phi * k
+        self._k, self._phi = k, phi
         self._tau = free_water_drain_time
         self._drained = 0.0
         self.initialize_output_fields()
@@ -165,9 +170,25 @@ class DrainageScreen(Component):
         return self._drained
 
     @property
-    def screen_capacity(self) -> float:
-        """Discharge per unit area the screen passes (m/s): open ratio x permeability."""
-        return self._q_screen
+    def screen_capacity(self):
+        """Discharge per unit area the screen passes (m/s): open ratio x permeability (a
+        number, or one value per node where the permeability is a map)."""
+        if isinstance(self._k, NodeMap):
+            return self._phi * np.asarray(self._k.values, dtype=np.float64)
+        return self._phi * self._k
+
+    def _capacity_at(self, node):
+        """The screen's capacity (m/s) at nodes ``node``."""
+        if isinstance(self._k, NodeMap):
+            return self._phi * np.asarray(self._k.values, dtype=np.float64)[node]
+        return np.full(np.shape(node), self._phi * self._k)
+
+    def _nearest_node(self, x, y):
+        g = self._grid
+        nr, nc = g.shape
+        c = np.clip(np.rint((x - g.x_of_node[0]) / g.dx), 0, nc - 1).astype(np.int64)
+        r = np.clip(np.rint((y - g.y_of_node[0]) / g.dy), 0, nr - 1).astype(np.int64)
+        return r * nc + c
 
     def on_screen(self, x, y):
         """Whether points lie over the screen (mask of the node whose cell holds them)."""
@@ -219,15 +240,13 @@ class DrainageScreen(Component):
         if s.size:
             sx, sy = np.clip(s.x, x0, xmax), np.clip(s.y, y0, ymax)
             vol = np.asarray(s.volume)
-            qs = np.minimum(self._soil_flux(), self._q_screen)
+            qs = np.minimum(self._soil_flux(), self._capacity_at(self._nearest_node(s.x, s.y)))
             solid_q = volume_weighted_mean_at_nodes(g, sx, sy, vol, qs, strict=False)
             has_solid = particle_totals_at_nodes(g, sx, sy, vol, strict=False) > 0.0
-        c = np.clip(np.rint((w.x - x0) / g.dx), 0, nc - 1).astype(np.int64)
-        r = np.clip(np.rint((w.y - y0) / g.dy), 0, nr - 1).astype(np.int64)
-        node = r * nc + c
+        node = self._nearest_node(w.x, w.y)
         area = np.where(w.height > 0.0, w.volume / np.where(w.height > 0, w.height, 1.0), 0.0)
         free = ~has_solid[node]
-        q = np.where(free, self._q_screen, solid_q[node])
+        q = np.where(free, self._capacity_at(node), solid_q[node])
         dv = dt * q * area
         if self._tau is not None:
             dv_free = w.volume if self._tau == 0.0 else w.volume * (1.0 - math.exp(-dt / self._tau))

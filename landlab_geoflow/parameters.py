@@ -300,7 +300,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
             1e-2,
             lo=0.0,
             lo_open=True,
+            doc="screen permeability; or a raster (m/s)",
             target="screen.screen_permeability",
+            raster_field="drainage_screen__permeability",
         ),
     },
     "entrainment": {

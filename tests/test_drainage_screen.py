@@ -24,6 +24,7 @@ from landlab_geoflow import DrainageScreen, SPHTwoPhaseFlow
 G = 9.81
 RHO_S, RHO_W = 2400.0, 1000.0
 N = 8  # nodes per side, 1 m cells: 64 m2 of screen
+DRAINED = "drainage_screen__drained_water_depth"
 
 
 def _layer(hs, hw, mask=None, **kw):
@@ -244,3 +245,27 @@ def test_needs_flow_and_mask():
     screen = DrainageScreen(*_layer(0.0, 0.5))
     with pytest.raises(ValueError, match="dt"):
         screen.run_one_step(-1.0)
+
+
+def test_screen_permeability_as_a_map():
+    """A uniform map drains exactly as the number; a map closed (k = 0) over half the
+    screen drains nothing there."""
+    k = 0.01
+    runs = []
+    for value in (k, "uniform", "half"):
+        grid, flow = _layer(0.0, 0.5)
+        if value == "uniform":
+            value = grid.add_full("drainage_screen__permeability", k, at="node")
+            value = "drainage_screen__permeability"
+        elif value == "half":
+            value = np.where(grid.x_of_node < 4.0, k, 0.0)
+        screen = DrainageScreen(grid, flow=flow, screen_permeability=value)
+        _run(flow, screen, 5.0, 0.5)
+        runs.append((screen.drained_water_volume, grid.at_node[DRAINED].copy(), grid))
+    assert runs[1][0] == runs[0][0]
+    np.testing.assert_array_equal(runs[1][1], runs[0][1])
+    drained, depth, grid = runs[2]
+    assert depth[grid.x_of_node >= 5.0].max() == 0.0 and depth[grid.x_of_node <= 2.0].min() > 0.0
+    assert 0.3 * runs[0][0] < drained < 0.7 * runs[0][0]
+    with pytest.raises(ValueError, match="screen_permeability .* >= 0 m/s at every open node"):
+        DrainageScreen(grid, flow=SPHTwoPhaseFlow(grid), screen_permeability=np.full(64, -1.0))
