@@ -145,8 +145,10 @@ def _describe(cfg, inputs, components) -> str:
     n_rel = int(inputs.release_mask.sum())
     parts = max(1, round(n_rel * area / dp**2))
     comps = ", ".join(["SPHTwoPhaseFlow", *components])
+    win = inputs.notes.get("dem_window")
+    where = f" (a window of the {win['dem_rows']}x{win['dem_cols']} DEM)" if win else ""
     return (
-        f"{cfg.path}: OK: {cfg.name}: DEM {g.shape[0]}x{g.shape[1]} at {g.dx:g} m ({crs}); "
+        f"{cfg.path}: OK: {cfg.name}: DEM {g.shape[0]}x{g.shape[1]}{where} at {g.dx:g} m ({crs}); "
         f"release {n_rel} nodes, {hs.sum() * area:.4g} m3 solid + {hw.sum() * area:.4g} m3 "
         f"water (~{parts} particles per phase at {dp:g} m); components: {comps}"
     )

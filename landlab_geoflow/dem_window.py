@@ -19,7 +19,7 @@ window's grid (georeferenced GeoTIFFs covering the window).
 Examples
 --------
 >>> grow_window((10, 20, 30, 40), margin_cells=5, shape=(100, 45))
-(5, 15, 35, 45)
+(5, 25, 25, 45)
 """
 
 from __future__ import annotations
@@ -36,6 +36,7 @@ __all__ = [
     "WindowTooSmall",
     "choose_window",
     "grow_window",
+    "margin_used",
     "window_edges",
 ]
 
@@ -94,6 +95,16 @@ def _polygon_box(polygons, transform, shape):
     return (max(r0, 0), min(r1, shape[0]), max(c0, 0), min(c1, shape[1]))
 
 
+def margin_used(margin, spacing):
+    """The margin (m) a window gets for a requested ``margin``: at least
+    ``2 GUARD_NODES`` cells of ``spacing``.
+
+    >>> margin_used(10.0, 2.0), margin_used(1000.0, 5.0)
+    (40.0, 1000.0)
+    """
+    return max(math.ceil(margin / spacing), 2 * GUARD_NODES) * spacing
+
+
 def choose_window(cfg, margin=None):
     """The window ``(row_off, col_off, nrows, ncols)`` of ``cfg``'s DEM to read, or None
     for the whole DEM. ``margin`` (m) overrides ``[dem] window_margin``."""
@@ -109,6 +120,10 @@ def choose_window(cfg, margin=None):
         return None
     with rasterio.open(dem) as src:
         shape, transform, crs = (src.height, src.width), src.transform, src.crs
+    if cfg.get("dem.crs"):  # the DEM's CRS as the run reads it
+        from rasterio.crs import CRS
+
+        crs = CRS.from_user_input(cfg.get("dem.crs"))
     if mode == "auto" and shape[0] * shape[1] <= AUTO_MIN_NODES:
         return None
     rel = release_mode(cfg)
@@ -131,7 +146,7 @@ def choose_window(cfg, margin=None):
     if box is None or box[0] >= box[1] or box[2] >= box[3]:
         return None  # no release inside the DEM: the whole-DEM path says so
     m = cfg.get("dem.window_margin") if margin is None else margin
-    cells = max(math.ceil(m / transform.a), 2 * GUARD_NODES)  # room before the guard
+    cells = round(margin_used(m, transform.a) / transform.a)  # room before the guard
     r0, r1, c0, c1 = grow_window(box, cells, shape)
     if (r0, r1, c0, c1) == (0, shape[0], 0, shape[1]):
         return None

@@ -28,7 +28,7 @@ from landlab import NodeStatus
 
 from .config import RunConfig, validate_release
 from .config import one_line as _one_line
-from .dem_window import choose_window
+from .dem_window import choose_window, margin_used
 from .parameters import raster_fields
 from .particles import RELEASE_SOLID, RELEASE_WATER
 
@@ -264,8 +264,10 @@ def prepare_inputs(cfg: RunConfig, window_margin=None) -> Inputs:
         _, (h, w), r0, c0 = georef.source
         notes["dem_window"] = {"row_off": int(r0), "col_off": int(c0), "rows": int(window[2]),
                                "cols": int(window[3]), "dem_rows": int(h), "dem_cols": int(w),
-                               "margin_m": cfg.get("dem.window_margin") if window_margin is None
-                               else float(window_margin)}  # fmt: skip
+                               "margin_m": margin_used(cfg.get("dem.window_margin")
+                                                       if window_margin is None
+                                                       else float(window_margin),
+                                                       georef.spacing)}  # fmt: skip
     if mode == "rasters":
         hs = _read_aligned(cfg, "release.solid_thickness", grid, georef, RELEASE_SOLID).copy()
         hw = _read_aligned(cfg, "release.water_thickness", grid, georef, RELEASE_WATER).copy()

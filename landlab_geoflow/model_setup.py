@@ -42,7 +42,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .checkpoint import CheckpointError, read_checkpoint, write_checkpoint
+from .checkpoint import CHECKPOINT, CheckpointError, read_checkpoint, write_checkpoint
 from .config import RunConfig, output_times
 from .dem_window import WindowGuard, WindowTooSmall, window_edges
 from .driver import DEFAULT_SNAPSHOT_FIELDS, CoupledLoop
@@ -159,6 +159,7 @@ class _RunContext:
     released: tuple  # (solid m3, water m3, solid particles, water particles)
     setup_s: float
     resumed_from: list = field(default_factory=list)  # checkpoint times resumed from
+    window_restarts: list = field(default_factory=list)  # earlier attempts in smaller windows
 
 
 def _start(cfg, inputs) -> _RunContext:
@@ -221,6 +222,8 @@ def _go(ctx: _RunContext, progress, checkpoint_dir):
             "setup_time_s": float(ctx.setup_s),
             "wall_time_s": float(ctx.loop.wall),
         }
+        if ctx.window_restarts:
+            e.partial["dem_window_restarts"] = list(ctx.window_restarts)
         raise
     return _finish(ctx, rec)
 
@@ -294,22 +297,24 @@ def run_config(
 
 def _run_in_window(cfg, ctx, progress, checkpoint_dir):
     """Run ``ctx`` to its end; where the flow reaches an inner edge of its DEM window
-    (:mod:`~landlab_geoflow.dem_window`), start again with the margin doubled."""
-    restarts = []
+    (:mod:`~landlab_geoflow.dem_window`), start again, from the config's files, with the
+    margin doubled (the previous attempt's checkpoint is removed)."""
     while True:
         try:
-            result = _go(ctx, progress, checkpoint_dir)
-            break
+            return _go(ctx, progress, checkpoint_dir)
         except WindowTooSmall as e:
             win = ctx.inputs.notes["dem_window"]
             margin = 2.0 * win["margin_m"]
-            restarts.append({"time_s": e.time, "side": e.side, "margin_m": win["margin_m"]})
+            history = [*ctx.window_restarts, {
+                "time_s": float(e.time), "side": e.side, "margin_m": win["margin_m"],
+                "rows": win["rows"], "cols": win["cols"],
+                "wall_s": float(ctx.setup_s + ctx.loop.wall)}]  # fmt: skip
             print(f"geoflow: {e} (window {win['rows']} x {win['cols']} nodes); starting again "
                   f"with a {margin:g} m margin", file=sys.stderr)  # fmt: skip
+            if checkpoint_dir is not None:
+                (Path(checkpoint_dir) / CHECKPOINT).unlink(missing_ok=True)
             ctx = _start(cfg, prepare_inputs(cfg, window_margin=margin))
-    if restarts:
-        result.summary["dem_window_restarts"] = restarts
-    return result
+            ctx.window_restarts = history
 
 
 def _entrainment_summary(cfg, grid, flow, ent) -> dict:
@@ -392,5 +397,7 @@ def _finish(ctx: _RunContext, rec):
         summary.update(_entrainment_summary(cfg, grid, flow, ent))
     if ctx.resumed_from:
         summary["resumed_from_time_s"] = list(ctx.resumed_from)
+    if ctx.window_restarts:
+        summary["dem_window_restarts"] = list(ctx.window_restarts)
     comps = dict(comps, record=rec, inputs=inputs, config=cfg)
     return CaseResult(grid=grid, snapshots=rec.snapshots, summary=summary, components=comps)

@@ -288,6 +288,16 @@ def read_raster_to_field(grid: RasterModelGrid, path, name: str, georef=None, dt
         other, geo = _read_esri_ascii(path, "_tmp", None)
         values = other.at_node["_tmp"]
         transform = geo.transform
+        src_ = None if georef is None else georef.source
+        if (
+            src_ is not None
+            and other.shape == tuple(src_[1])
+            and (transform.almost_equals(src_[0], precision=1e-6 * georef.spacing))
+        ):  # on the whole DEM's grid: the grid's window of it (node rows south first)
+            (h, _), r0, c0 = src_[1], src_[2], src_[3]
+            nr, nc = georef.shape
+            values = values.reshape(other.shape)[h - r0 - nr : h - r0, c0 : c0 + nc].reshape(-1)
+            transform = georef.transform
     else:
         with rasterio.open(path) as src:
             _check_transform(src.transform, path)

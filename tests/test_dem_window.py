@@ -82,6 +82,16 @@ def test_the_window_is_the_release_grown_by_the_margin(tmp_path):
     np.testing.assert_array_equal(inputs.grid.at_node["topographic__elevation"], z32)
     hs = inputs.grid.at_node["debris_flow__release_solid_thickness"]
     assert hs.sum() * DX * DX == pytest.approx(mask.sum() * 0.6 * DX * DX)
+    # an ESRI ASCII raster on the DEM's grid is read over the same window
+    from landlab_geoflow.terrain_io import write_esri_ascii
+
+    g.add_field("mask", mask.astype(float), at="node")
+    write_esri_ascii(g, "mask", tmp_path / "release.asc")
+    cfg = _config(tmp_path, margin=10.0)
+    text = cfg.path.read_text().replace('mask = "release.tif"', 'mask = "release.asc"')
+    cfg.path.write_text(text)
+    asc = prepare_inputs(load_config(cfg.path))
+    np.testing.assert_array_equal(asc.grid.at_node["debris_flow__release_solid_thickness"], hs)
 
 
 def test_a_run_grows_its_window_and_matches_the_whole_dem(tmp_path, capsys):
@@ -98,6 +108,8 @@ def test_a_run_grows_its_window_and_matches_the_whole_dem(tmp_path, capsys):
     res = json.loads((outs["release"] / "run.json").read_text())["results"]
     restarts = res["dem_window_restarts"]
     assert len(restarts) >= 1 and all(r["time_s"] < 6.0 for r in restarts)
+    margins = [r["margin_m"] for r in restarts]  # each attempt in a larger window
+    assert margins == sorted(set(margins)) and margins[0] == 2 * GUARD_NODES * DX
     full = json.loads((outs["full"] / "run.json").read_text())["results"]
     assert abs(res["volume_balance_error"]) < 1e-12
     assert res["runout_m"] == pytest.approx(full["runout_m"], abs=DX)

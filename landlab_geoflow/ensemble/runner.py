@@ -229,8 +229,9 @@ def _observed_on_grid(spec: EnsembleSpec):
     inputs = prepare_inputs(spec.load_member({}))
     if "dem_window" in inputs.notes:  # members would choose (and grow) their own windows
         raise ConfigError(
-            f"{spec.path}: base: its DEM is read over an automatic window; ensembles need one "
-            "grid for every member: give [dem] bounds or dem.window = 'full' in the base config"
+            f"{spec.path}: base: its DEM is read over a window that each member would grow on "
+            "its own (dem.window); ensembles need one grid for every member: give [dem] bounds "
+            "or dem.window = 'full' in the base config"
         )
     geo = inputs.georef
     profile = {"height": geo.shape[0], "width": geo.shape[1], "transform": geo.transform}
