@@ -40,7 +40,7 @@ import numpy as np
 from landlab import Component
 
 from .citation import CITATION
-from .grid_transfer import particle_totals_at_nodes, volume_weighted_mean_at_nodes
+from .grid_transfer import nearest_nodes, particle_totals_at_nodes, volume_weighted_mean_at_nodes
 from .node_parameters import NodeMap, check_open_nodes, node_parameter
 
 __all__ = ["DrainageScreen"]
@@ -183,13 +183,6 @@ class DrainageScreen(Component):
             return self._phi * np.asarray(self._k.values, dtype=np.float64)[node]
         return np.full(np.shape(node), self._phi * self._k)
 
-    def _nearest_node(self, x, y):
-        g = self._grid
-        nr, nc = g.shape
-        c = np.clip(np.rint((x - g.x_of_node[0]) / g.dx), 0, nc - 1).astype(np.int64)
-        r = np.clip(np.rint((y - g.y_of_node[0]) / g.dy), 0, nr - 1).astype(np.int64)
-        return r * nc + c
-
     def on_screen(self, x, y):
         """Whether points lie over the screen (mask of the node whose cell holds them)."""
         g = self._grid
@@ -240,10 +233,12 @@ class DrainageScreen(Component):
         if s.size:
             sx, sy = np.clip(s.x, x0, xmax), np.clip(s.y, y0, ymax)
             vol = np.asarray(s.volume)
-            qs = np.minimum(self._soil_flux(), self._capacity_at(self._nearest_node(s.x, s.y)))
+            qs = np.minimum(
+                self._soil_flux(), self._capacity_at(nearest_nodes(self._grid, s.x, s.y))
+            )
             solid_q = volume_weighted_mean_at_nodes(g, sx, sy, vol, qs, strict=False)
             has_solid = particle_totals_at_nodes(g, sx, sy, vol, strict=False) > 0.0
-        node = self._nearest_node(w.x, w.y)
+        node = nearest_nodes(g, w.x, w.y)
         area = np.where(w.height > 0.0, w.volume / np.where(w.height > 0, w.height, 1.0), 0.0)
         free = ~has_solid[node]
         q = np.where(free, self._capacity_at(node), solid_q[node])

@@ -27,6 +27,7 @@ from landlab import NodeStatus, RasterModelGrid
 from .kernels.transfer import scatter_to_nodes
 
 __all__ = [
+    "nearest_nodes",
     "particle_totals_at_nodes",
     "particle_depth_at_nodes",
     "volume_weighted_mean_at_nodes",
@@ -78,3 +79,18 @@ def volume_weighted_mean_at_nodes(grid, x, y, volume, values, strict: bool = Tru
     out = np.zeros_like(den)
     np.divide(num, den, out=out, where=den > 0.0)
     return out
+
+
+def nearest_nodes(grid, x, y) -> np.ndarray:
+    """Index of the node nearest each point (points outside the grid: the nearest edge
+    node).
+
+    >>> from landlab import RasterModelGrid
+    >>> nearest_nodes(RasterModelGrid((3, 4)), np.array([0.4, 2.6, 9.0]),
+    ...               np.array([0.2, 1.5, 1.0])).tolist()
+    [0, 11, 7]
+    """
+    nr, nc = grid.shape
+    col = np.clip(np.rint((np.asarray(x) - grid.x_of_node[0]) / grid.dx), 0, nc - 1)
+    row = np.clip(np.rint((np.asarray(y) - grid.y_of_node[0]) / grid.dy), 0, nr - 1)
+    return row.astype(np.int64) * nc + col.astype(np.int64)

@@ -18,6 +18,7 @@ from landlab import Component
 
 from .citation import CITATION
 from .flow import SPHTwoPhaseFlow
+from .grid_transfer import nearest_nodes
 from .kernels.consolidation import (
     basal_gradient,
     ftcs_step,
@@ -227,13 +228,6 @@ class PoreConsolidation(Component):
         check_open_nodes(self._grid, name, v, lambda r: (r >= 0.0) & (r <= 1.0), "in [0, 1]")
         return np.asarray(v.values, dtype=np.float64).copy()
 
-    def _nearest_nodes(self, x, y):
-        g = self._grid
-        nr, nc = g.shape
-        col = np.clip(np.rint((x - g.x_of_node[0]) / g.dx), 0, nc - 1).astype(np.int64)
-        row = np.clip(np.rint((y - g.y_of_node[0]) / g.dy), 0, nr - 1).astype(np.int64)
-        return row * nc + col
-
     def _sync(self, st):
         """Re-order the working arrays to the flow's current solid particles (by id)."""
         s = self._flow.solid_particles
@@ -255,7 +249,7 @@ class PoreConsolidation(Component):
         new = ~self._store_init[ids]
         if new.any():  # initial profile, docs/pore_consolidation.md, Initial condition
             sel = np.flatnonzero(new)
-            ru = self._ru0[self._nearest_nodes(np.asarray(s.x)[sel], np.asarray(s.y)[sel])]
+            ru = self._ru0[nearest_nodes(self._grid, np.asarray(s.x)[sel], np.asarray(s.y)[sel])]
             alpha, h = st["alpha"][sel], st["h"][sel]
             wet = alpha * h > _DRY
             scale = np.where(wet, ru * st["g_n"][sel] * h, 0.0)
