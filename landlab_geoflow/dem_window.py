@@ -120,12 +120,15 @@ def choose_window(cfg, margin=None):
         return None
     with rasterio.open(dem) as src:
         shape, transform, crs = (src.height, src.width), src.transform, src.crs
+    if mode == "auto" and shape[0] * shape[1] <= AUTO_MIN_NODES:
+        return None
     if cfg.get("dem.crs"):  # the DEM's CRS as the run reads it
         from rasterio.crs import CRS
 
-        crs = CRS.from_user_input(cfg.get("dem.crs"))
-    if mode == "auto" and shape[0] * shape[1] <= AUTO_MIN_NODES:
-        return None
+        try:
+            crs = CRS.from_user_input(cfg.get("dem.crs"))
+        except Exception:  # noqa: BLE001 - unreadable: the whole-DEM path reports it
+            return None
     rel = release_mode(cfg)
     keys = {"rasters": ("release.solid_thickness", "release.water_thickness"),
             "thickness_raster": ("release.thickness",), "mask": ("release.mask",)}  # fmt: skip
