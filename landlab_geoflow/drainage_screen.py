@@ -41,7 +41,7 @@ from landlab import Component
 
 from .citation import CITATION
 from .grid_transfer import nearest_nodes, particle_totals_at_nodes, volume_weighted_mean_at_nodes
-from .node_parameters import NodeMap, check_open_nodes, node_parameter
+from .node_parameters import NodeMap, checked_parameter
 
 __all__ = ["DrainageScreen"]
 
@@ -133,11 +133,8 @@ class DrainageScreen(Component):
             raise ValueError("flow: the flow runs on another grid")
         if pore is not None and getattr(pore, "flow", None) is not flow:
             raise ValueError("pore: the PoreConsolidation component belongs to another flow")
-        k = node_parameter(grid, "screen_permeability", screen_permeability)
-        if isinstance(k, NodeMap):
-            check_open_nodes(grid, "screen_permeability", k, lambda v: v >= 0.0, ">= 0 m/s")
-        elif not (k >= 0.0 and math.isfinite(k)):
-            raise ValueError(f"screen_permeability must be >= 0 (m/s), got {screen_permeability}")
+        k = checked_parameter(grid, "screen_permeability", screen_permeability,
+                              lambda v: v >= 0.0, ">= 0 m/s")  # fmt: skip
         phi = float(open_area_ratio)
         if not (0.0 < phi <= 1.0):
             raise ValueError(f"open_area_ratio must be in (0, 1], got {open_area_ratio}")

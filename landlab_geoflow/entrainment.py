@@ -63,7 +63,7 @@ from .bed_surface import looped_axes
 from .citation import CITATION
 from .flow import SPHTwoPhaseFlow
 from .kernels.node_sampling import bilinear_at_points, scatter_bilinear
-from .node_parameters import NodeMap, check_open_nodes, node_parameter
+from .node_parameters import NodeMap, checked_parameter
 
 __all__ = ["Entrainment"]
 
@@ -156,16 +156,15 @@ class Entrainment(Component):
         super().__init__(grid)
         self._flow = flow
         growth_rate = 0.0 if growth_rate is None else growth_rate
-        self._es = self._map("growth_rate", growth_rate, lambda v: v >= 0.0, ">= 0 1/m")
-        self._nb = self._map(
-            "bed_porosity", bed_porosity, lambda v: (v >= 0) & (v < 1), "in [0, 1)"
-        )
-        self._sb = self._map("bed_saturation", bed_saturation, lambda v: (v >= 0) & (v <= 1),
-                             "in [0, 1]")  # fmt: skip
-        depth = node_parameter(grid, "erodible_depth", erodible_depth)
+        ok_es, ok_nb, ok_sb = (lambda v: v >= 0.0, lambda v: (v >= 0) & (v < 1),
+                               lambda v: (v >= 0) & (v <= 1))  # fmt: skip
+        self._es = checked_parameter(grid, "growth_rate", growth_rate, ok_es, ">= 0 1/m")
+        self._nb = checked_parameter(grid, "bed_porosity", bed_porosity, ok_nb, "in [0, 1)")
+        self._sb = checked_parameter(grid, "bed_saturation", bed_saturation, ok_sb, "in [0, 1]")
+        depth = checked_parameter(grid, "erodible_depth", erodible_depth, lambda v: v >= 0.0,
+                                  ">= 0 m")  # fmt: skip
         if not isinstance(depth, NodeMap):
             depth = NodeMap(np.full(grid.number_of_nodes, depth))  # copied into the field
-        check_open_nodes(grid, "erodible_depth", depth, lambda v: v >= 0.0, ">= 0 m")
         if depth.field is None:
             if ERODIBLE_DEPTH in grid.at_node:
                 raise ValueError(
@@ -186,15 +185,6 @@ class Entrainment(Component):
     def _depth(self):
         """The erodible depth field (looked up by name: a replaced field is followed)."""
         return self._grid.at_node[self._depth_field]
-
-    def _map(self, name, value, ok, allowed):
-        v = node_parameter(self._grid, name, value)
-        if isinstance(v, NodeMap):
-            check_open_nodes(self._grid, name, v, ok, allowed)
-            return v
-        if not (np.isfinite(v) and ok(np.asarray(v))):
-            raise ValueError(f"{name} must be {allowed}, got {v:g}")
-        return v
 
     # ---------------------------------------------------------------- public
     @property

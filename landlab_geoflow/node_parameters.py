@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from landlab import NodeStatus
 
-__all__ = ["NodeMap", "check_open_nodes", "node_parameter"]
+__all__ = ["NodeMap", "check_open_nodes", "checked_parameter", "node_parameter"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -111,3 +111,22 @@ def check_open_nodes(grid, name: str, m: NodeMap, ok, allowed: str):
             f"not, e.g. node {node} (x {grid.x_of_node[node]:g}, y {grid.y_of_node[node]:g}) "
             f"holds {v[k]:g}"
         )
+
+
+def checked_parameter(grid, name: str, value, ok, allowed: str):
+    """:func:`node_parameter`, validated: a number must satisfy ``ok``, a map at every
+    open node (:func:`check_open_nodes`); ValueError ``"NAME must be ALLOWED ..."``.
+
+    >>> from landlab import RasterModelGrid
+    >>> checked_parameter(RasterModelGrid((3, 3)), "bed_porosity", 1.2,
+    ...                   lambda v: (v >= 0) & (v < 1), "in [0, 1)")
+    Traceback (most recent call last):
+    ...
+    ValueError: bed_porosity must be in [0, 1), got 1.2
+    """
+    v = node_parameter(grid, name, value)
+    if isinstance(v, NodeMap):
+        check_open_nodes(grid, name, v, ok, allowed)
+    elif not (np.isfinite(v) and bool(ok(np.asarray(v)))):
+        raise ValueError(f"{name} must be {allowed}, got {v:g}")
+    return v

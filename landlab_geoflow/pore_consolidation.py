@@ -27,7 +27,7 @@ from .kernels.consolidation import (
     source_increments,
     trapezoidal_mean,
 )
-from .node_parameters import NodeMap, check_open_nodes, node_parameter
+from .node_parameters import NodeMap, checked_parameter
 
 __all__ = ["PoreConsolidation"]
 
@@ -219,13 +219,10 @@ class PoreConsolidation(Component):
 
     # ----------------------------------------------------------------- set-up
     def _parse_ratio(self, value):
-        name = "initial_pore_pressure_ratio"
-        v = node_parameter(self._grid, name, value)
+        v = checked_parameter(self._grid, "initial_pore_pressure_ratio", value,
+                              lambda r: (r >= 0.0) & (r <= 1.0), "in [0, 1]")  # fmt: skip
         if not isinstance(v, NodeMap):
-            if not 0.0 <= v <= 1.0:
-                raise ValueError(f"{name} must lie in [0, 1], got {v:g}")
             return np.full(self._grid.number_of_nodes, v)
-        check_open_nodes(self._grid, name, v, lambda r: (r >= 0.0) & (r <= 1.0), "in [0, 1]")
         return np.asarray(v.values, dtype=np.float64).copy()
 
     def _sync(self, st):
