@@ -4,14 +4,13 @@ import math
 
 import numpy as np
 from landlab import RasterModelGrid
-from scipy.optimize import brentq
 
 from landlab_geoflow.cases import fronts
-from landlab_geoflow.cases.fronts import ritter_exact
+from landlab_geoflow.cases.fronts import ritter_exact, stoker_exact, stoker_state
 from landlab_geoflow.flow import SPHTwoPhaseFlow
 
 G = 9.81
-__all__ = ["G", "ritter_exact"]  # re-exported for the tests
+__all__ = ["G", "ritter_exact", "stoker_exact", "stoker_state"]  # re-exported for the tests
 
 
 def periodic_layer(hs, hw, n=8, dx=1.0, **kw):
@@ -39,27 +38,6 @@ def ritter_strip(dx, two_phase=False, **kw):
         hw[block] = 1.0
     kw.setdefault("basal_friction_angle", 0.0)
     return grid, SPHTwoPhaseFlow(grid, dimension=1, **kw)
-
-
-def stoker_state(hl, hr):
-    """Intermediate depth, velocity and shock speed of the wet-bed dam break."""
-    cl = math.sqrt(G * hl)
-
-    def res(hm):
-        return 2 * (cl - math.sqrt(G * hm)) - (hm - hr) * math.sqrt(G * (hm + hr) / (2 * hm * hr))
-
-    hm = brentq(res, hr * (1 + 1e-9), hl)
-    um = 2 * (cl - math.sqrt(G * hm))
-    return hm, um, hm * um / (hm - hr)
-
-
-def stoker_exact(x, t, hl, hr):
-    """Depth of Stoker's wet-bed dam break (flat, frictionless bed, dam at x = 0)."""
-    hm, um, s = stoker_state(hl, hr)
-    cl = math.sqrt(G * hl)
-    xi = np.asarray(x) / t
-    fan = (2 * cl - xi) ** 2 / (9 * G)
-    return np.select([xi < -cl, xi < um - math.sqrt(G * hm), xi < s], [hl, fan, hm], default=hr)
 
 
 def total_height(flow, x, y):

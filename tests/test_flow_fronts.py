@@ -23,6 +23,9 @@ from landlab_geoflow.cases.fronts import (
     mangeney_strip,
     ritter_exact,
     ritter_strip,
+    stoker_exact,
+    stoker_state,
+    stoker_strip,
 )
 
 
@@ -112,6 +115,32 @@ def test_mangeney_2d_fronts_converge_with_the_stretched_law(capsys):
     assert err5[2] < err5[0], err5
     for o in outs:
         _check(o, 0.06)
+
+
+def test_stoker_exact_solution_is_continuous_where_it_should_be():
+    hm, um, s = stoker_state(H0, 0.2)
+    assert hm == pytest.approx(2 * 0.39617, abs=2e-4)  # the 1 m case scaled by 2 (Froude)
+    c = (9.81 * hm) ** 0.5
+    tail = um - c  # the fan ends where it meets the plateau
+    h = stoker_exact(np.array([tail - 1e-9, tail + 1e-9, s - 1e-9, s + 1e-9]), 1.0, H0, 0.2)
+    assert h[0] == pytest.approx(h[1], abs=1e-6) and h[1] == pytest.approx(hm)
+    assert h[3] == pytest.approx(0.2)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="2-D Stoker bore runs ahead: measured 2026-12-20 at h0/16, shock 6.853 m against "
+    "6.587 m (+4.0 %), plateau 0.773 m against 0.792 m, L1 4.9 %; the 1-D bore is within "
+    "0.6 % (docs/flow.md, Fronts)",
+)
+def test_stoker_2d_bore_with_the_default_law():
+    """The 1-D row's tolerances (docs/flow.md, Results): shock and plateau within 3 %, L1
+    at most 5 %."""
+    out = stoker_strip(dp=0.125)
+    for key in ("shock", "plateau"):
+        computed, exact = out[key]
+        assert abs(computed - exact) <= 0.03 * exact, (key, out[key], out["L1"])
+    assert out["L1"] <= 0.05, out["L1"]
 
 
 def test_a_strip_narrower_than_four_smoothing_lengths_is_warned_about():

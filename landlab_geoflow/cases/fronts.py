@@ -1,10 +1,14 @@
 """Wet/dry fronts of the 2-D solver against the exact dam breaks (docs/flow.md, Fronts).
 
-Two strips, looped across the flow and wide enough for the kernel (more than four
+Three strips, looped across the flow and wide enough for the kernel (more than four
 of the largest smoothing lengths):
 
 * **Ritter**: frictionless water on a flat bed, h0 = 2 m, dam at x = 0, t = 1.5 s;
   exact ``h = (2 c0 - x/t)^2 / (9 g)`` on ``-c0 t <= x <= 2 c0 t`` (c0 = sqrt(g h0)).
+* **Stoker**: frictionless water on a flat bed wet to h_r = 0.2 m downstream, h0 = 2 m,
+  t = 1.5 s, artificial viscosity 1 (a bore): the shock at ``x = s t`` with
+  ``h_m``, ``u_m``, ``s`` from the shock conditions (:func:`stoker_state`); its front
+  is read where the depth crosses ``(h_m + h_r) / 2``.
 * **Mangeney** (Mangeney et al. 2000): dry Coulomb material down a 30 deg plane with
   20 deg friction, h0 = 2 m, t = 4 s; exact ``h = (2 c0 - x/t + m0 t/2)^2 /
   (9 g cos th)`` between ``(m0 t/2 - c0) t`` and ``(m0 t/2 + 2 c0) t`` with
@@ -13,7 +17,7 @@ of the largest smoothing lengths):
 Fronts are read from the SPH interpolant (``flow.sample``) along the strip's centre
 line every 5 mm: the farthest point at 1 %, 5 % and 10 % of h0, interpolated
 linearly to the crossing. L1 is ``sum |h - h_exact| / sum h_exact`` over the
-rarefaction (Ritter) or the fan (Mangeney).
+rarefaction (Ritter), the fan (Mangeney) or the fan and the plateau (Stoker).
 
 ``python -m landlab_geoflow.cases.fronts --out DIR`` runs both cases with both
 smoothing-length laws (``"isotropic"``, ``"stretched"``) at particles h0/16 (Ritter)
@@ -37,6 +41,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+from scipy.optimize import brentq
 
 G = 9.81
 H0 = 2.0
@@ -49,6 +54,9 @@ __all__ = [
     "mangeney_strip",
     "ritter_exact",
     "ritter_strip",
+    "stoker_exact",
+    "stoker_state",
+    "stoker_strip",
 ]
 
 
@@ -59,6 +67,28 @@ def ritter_exact(x, t, h0=1.0, g=G):
     h = np.where(xi < -c0, h0, np.where(xi <= 2 * c0, (2 * c0 - xi) ** 2 / (9 * g), 0.0))
     u = np.where(xi < -c0, 0.0, np.where(xi <= 2 * c0, 2.0 / 3.0 * (c0 + xi), 0.0))
     return h, u
+
+
+def stoker_state(hl, hr, g=G):
+    """Intermediate depth ``h_m``, velocity ``u_m`` and shock speed ``s`` of Stoker's
+    wet-bed dam break (depths ``hl`` upstream, ``hr`` downstream)."""
+    cl = math.sqrt(g * hl)
+
+    def res(hm):
+        return 2 * (cl - math.sqrt(g * hm)) - (hm - hr) * math.sqrt(g * (hm + hr) / (2 * hm * hr))
+
+    hm = brentq(res, hr * (1 + 1e-9), hl)
+    um = 2 * (cl - math.sqrt(g * hm))
+    return hm, um, hm * um / (hm - hr)
+
+
+def stoker_exact(x, t, hl, hr, g=G):
+    """Depth of Stoker's wet-bed dam break (flat, frictionless bed, dam at x = 0)."""
+    hm, um, s = stoker_state(hl, hr, g)
+    cl = math.sqrt(g * hl)
+    xi = np.asarray(x, dtype=float) / t
+    fan = (2 * cl - xi) ** 2 / (9 * g)
+    return np.select([xi < -cl, xi < um - math.sqrt(g * hm), xi < s], [hl, fan, hm], default=hr)
 
 
 def mangeney_exact(x, t, theta=30.0, delta=20.0, h0=1.0, g=G):
@@ -127,6 +157,37 @@ def ritter_strip(law, dp=0.125, width=12.0, t=1.5):
     c0 = math.sqrt(G * H0)
     return _measure(flow, "water", lambda x: ritter_exact(x, t, H0)[0], (-c0 * t, 2 * c0 * t),
                     0.5 * width)  # fmt: skip
+
+
+def stoker_strip(law="isotropic", dp=0.125, width=12.0, t=1.5, hr=0.2):
+    """Stoker on a strip with particles at ``dp`` (m), the bed wet to ``hr`` over
+    ``0 < x < 20`` m: ``{"shock": (computed, exact), "plateau": (computed, exact),
+    "L1", "dam", "profile"}``."""
+    from ..flow import SPHTwoPhaseFlow
+
+    grid, res = looped_strip(int(width / 0.25), -30.0, 35.0, -15.0)
+    x = grid.x_of_node
+    grid.add_zeros("debris_flow__release_solid_thickness", at="node")
+    wet = (x > 0.0) & (x < 20.0)
+    grid.add_field("debris_flow__release_water_thickness",
+                   np.where(res, H0, np.where(wet, hr, 0.0)), at="node")  # fmt: skip
+    flow = SPHTwoPhaseFlow(grid, basal_friction_angle=0.0, particle_spacing=dp,
+                           artificial_viscosity=1.0, smoothing_length_law=law)  # fmt: skip
+    flow.run_one_step(t)
+    hm, um, s = stoker_state(H0, hr)
+    tail = (um - math.sqrt(G * hm)) * t
+    xs = np.arange(-math.sqrt(G * H0) * t - 2.0, s * t + 4.0, 0.005)
+    h = flow.sample(xs, np.full(xs.size, 0.5 * width), "water")[0]
+    he = stoker_exact(xs, t, H0, hr)
+    w = (xs >= -math.sqrt(G * H0) * t) & (xs <= s * t)
+    plateau = (xs > tail + 0.5) & (xs < s * t - 0.5)
+    return {
+        "shock": (front_position(xs, h, 0.5 * (hm + hr)), s * t),
+        "plateau": (float(h[plateau].mean()), hm),
+        "L1": float(np.sum(np.abs(h[w] - he[w])) / np.sum(he[w])),
+        "dam": float(flow.sample(np.array([0.0]), np.array([0.5 * width]), "water")[0][0]),
+        "profile": (xs, h, he),
+    }
 
 
 def mangeney_strip(law, dp=0.25, width=20.0, t=4.0):
