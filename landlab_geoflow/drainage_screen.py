@@ -208,7 +208,11 @@ class DrainageScreen(Component):
             cv = self._pore.consolidation_coefficient_at_particles
             q = cv / self._pore.oedometric_modulus * grad
         else:
-            q = f.drag_permeability(st["n"], st["terminal_velocity"]) * st["g_n"] / f.gravity
+            q = (
+                f.drag_permeability(st["skeleton_porosity"], st["terminal_velocity"])
+                * st["g_n"]
+                / f.gravity
+            )
         return np.where(st["alpha"] * st["h"] > 0.0, np.maximum(q, 0.0), 0.0)
 
     def _drain(self, dt):

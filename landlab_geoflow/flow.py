@@ -17,6 +17,7 @@ from landlab import Component, RasterModelGrid
 
 from .citation import CITATION
 from .failures import FlowFailure
+from .kernels.free_water import pore_drag_heights
 from .node_parameters import NodeMap, node_parameter
 from .particles import RELEASE_SOLID, RELEASE_WATER, seed_particles
 from .solver.domain import Domain
@@ -151,6 +152,12 @@ class SPHTwoPhaseFlow(Component):
         (blended by distance) and the Runge-Kutta schemes share their position
         residual, so that locked phases move together. "none": every particle sees
         the other phase through the Shepard interpolants only (docs/flow.md, Drag).
+    max_porosity : float
+        The skeleton's loosest packing n_max, in (0, 1]. Water beyond the pore
+        volume ``n_max h_s / (1 - n_max)`` is free water: no porous drag, a laminar
+        film drag and Manning's resistance against the skeleton surface and the
+        uncovered bed (docs/free_water.md). 1 (default): no free water, every
+        mixture is one porous medium.
 
     Notes
     -----
@@ -245,6 +252,7 @@ class SPHTwoPhaseFlow(Component):
         wall_correction=True,
         smoothing_length_law="isotropic",
         partner_coupling="nearest",
+        max_porosity=1.0,
     ):
         if not isinstance(grid, RasterModelGrid):
             raise ValueError("SPHTwoPhaseFlow needs a RasterModelGrid")
@@ -273,6 +281,7 @@ class SPHTwoPhaseFlow(Component):
             wall_correction=wall_correction,
             smoothing_length_law=smoothing_length_law,
             partner_coupling=partner_coupling,
+            max_porosity=max_porosity,
         )
         prm = self._params
         self._domain = Domain(grid, prm)
@@ -412,6 +421,18 @@ class SPHTwoPhaseFlow(Component):
     def water_volume(self) -> float:
         """Water volume in the domain (m3)."""
         return float(self._state.w.volume.sum())
+
+    @property
+    def free_water_volume(self) -> float:
+        """Water volume beyond the skeleton's pore volume at ``max_porosity`` (m3): each
+        water particle's share ``h_f / h_w`` of free water at its position
+        (docs/free_water.md); 0 with ``max_porosity = 1``."""
+        d = self.current_stage.w if self._state.w.size else None
+        if d is None or self._params.max_porosity >= 1.0:
+            return 0.0
+        _, _, hf = pore_drag_heights(d.hcross, d.hp, self._params.max_porosity)
+        share = np.divide(hf, d.hp, out=np.zeros_like(hf), where=d.hp > 0.0)
+        return float(np.sum(share * self._state.w.volume))
 
     @property
     def outflow_solid_volume(self) -> float:
@@ -590,7 +611,14 @@ class SPHTwoPhaseFlow(Component):
     def set_closure(
         self, two_layer: bool, min_porosity: float = 0.0, upper_layer_saturation: float = 0.0
     ):
-        """Select the closure: two-layer with porosity floor, or the previous model."""
+        """Select the closure: two-layer with porosity floor, or the previous model.
+
+        With free water (``max_porosity < 1``) the floor must lie below the loosest
+        packing: a skeleton cannot both desaturate and shed free water."""
+        n_max = self._params.max_porosity
+        if two_layer and n_max < 1.0 and float(min_porosity) >= n_max:
+            raise ValueError(f"min_porosity ({min_porosity}) must be below max_porosity "
+                             f"({n_max}) with the two-layer closure")  # fmt: skip
         self._state.closure = ClosureMode(
             bool(two_layer), float(min_porosity), float(upper_layer_saturation)
         )

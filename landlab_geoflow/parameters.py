@@ -209,6 +209,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
             "velocity", "terminal_velocity", doc="V_T of the drag; or a raster (m/s)"
         ),
         "drag_exponent": _flow_key("number", "drag_exponent", doc="m of the drag law"),
+        "max_porosity": _flow_key(
+            "fraction", "max_porosity", doc="n_max: loosest packing; water beyond is free (1: none)"
+        ),
         "min_porosity": Key(
             "fraction",
             DEFAULT_MIN_POROSITY,

@@ -212,7 +212,7 @@ class PoreConsolidation(Component):
         self._cv = np.zeros(0)
         self._pe = np.zeros(0)
         self.initialize_output_fields()
-        st = flow.solid_state
+        st = self._columns(flow.solid_state)
         self._sync(st)
         self._update_coefficients(st)
         self._push(st)
@@ -327,7 +327,7 @@ class PoreConsolidation(Component):
     @property
     def column_height(self):
         """Saturated-layer thickness alpha h per solid particle (m)."""
-        st = self._flow.solid_state
+        st = self._columns(self._flow.solid_state)
         return st["alpha"] * st["h"]
 
     @property
@@ -362,7 +362,7 @@ class PoreConsolidation(Component):
         again. A drained base holds ``p_b = -rho_w g_n alpha h`` (zero total pore
         pressure, docs/drainage_screen.md, Drained base); the others are impermeable.
         """
-        self._sync(self._flow.solid_state)
+        self._sync(self._columns(self._flow.solid_state))
         m = np.asarray(mask)
         if m.shape != (self._ids.size,):
             raise ValueError(f"mask needs one value per solid particle ({self._ids.size})")
@@ -377,13 +377,25 @@ class PoreConsolidation(Component):
         Only the basal node of drained columns changes (to ``-rho_w g_n alpha h``); the
         flow and the node fields are updated.
         """
-        st = self._flow.solid_state
+        st = self._columns(self._flow.solid_state)
         self._sync(st)
         if self._ids.size == 0 or not self._drained.any():
             return
-        base = -self._flow.water_density * st["g_n"] * st["alpha"] * st["h"]
+        base = -self._flow.water_density * st["g_n"] * st["alpha"] * st["h_total"]
         self._p[self._drained, 0] = base[self._drained]
         self._push(st)
+
+    @staticmethod
+    def _columns(st) -> dict:
+        """The solid state as the columns see it: where free water lies over the
+        skeleton (docs/free_water.md) a column spans the skeleton only (``h``, ``n`` and
+        ``rho_1`` of the skeleton at its loosest packing), and the free water's head is
+        hydrostatic, not loading; ``h_total`` keeps the flow's height."""
+        col = dict(st)
+        col["h_total"] = st["h"]
+        col["h"], col["n"] = st["skeleton_height"], st["skeleton_porosity"]
+        col["rho_1"] = st["skeleton_rho_1"]
+        return col
 
     # -------------------------------------------------------------- stepping
     def run_one_step(self, dt):
@@ -392,7 +404,7 @@ class PoreConsolidation(Component):
         if not (dt >= 0.0 and np.isfinite(dt)):
             raise ValueError(f"dt must be a finite non-negative number, got {dt}")
         f = self._flow
-        st = f.solid_state
+        st = self._columns(f.solid_state)
         self._sync(st)
         if self._ids.size == 0:
             self._push(st)
@@ -409,7 +421,7 @@ class PoreConsolidation(Component):
             self._h_old, h, self._n_old, st["n"], alpha, st["rho_2"],
             st["rho_1"] - f.water_density, gn, self._em if self._porosity_term else 0.0, floor,
         )  # fmt: skip
-        base = -f.water_density * gn * height
+        base = -f.water_density * gn * (alpha * st["h_total"])  # drained: no pore pressure
         if _SCHEMES[self._scheme] < 0:
             ftcs_step(self._p, r, a, b, self._drained, base, _FTCS_R_MAX)
         else:
@@ -436,8 +448,8 @@ class PoreConsolidation(Component):
         basal = self._p[:, 0].copy()
         f.set_pore_pressure(basal, trapezoidal_mean(self._p))
         vol = np.asarray(f.solid_particles.volume)
-        total_p = f.water_density * st["g_n"] * st["alpha"] * st["h"] + basal
-        sigma = st["g_n"] * st["h"] * st["rho_bar"]
+        total_p = f.water_density * st["g_n"] * st["alpha"] * st["h_total"] + basal
+        sigma = st["g_n"] * st["h_total"] * st["rho_bar"]
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = np.where(sigma > 0.0, total_p / sigma, 0.0)
         # node means over the flow's active window (every solid particle lies in it),

@@ -103,12 +103,18 @@ def _coupled(vs, vw, r_s, r_w, a, b, k, dt):
 
 
 @njit(cache=True)
-def local_step(ms, mw, c, vsx, vsy, vwx, vwy, asx, asy, awx, awy, f, bx, by, dt, eps, km=0.0):
+def local_step(
+    ms, mw, c, vsx, vsy, vwx, vwy, asx, asy, awx, awy, f, bx, by, dt, eps, km=0.0, bw=0.0
+):  # fmt: skip
     """One step of the local two-body problem (see module docstring).
 
     ``km`` (1/s, >= 0) is a linear damping of the water velocity inside the solve
     (Manning's resistance, linearised at the step's start: ``g n_m^2 |V| / h^(4/3)``);
     with it the system is solved through the eigen-decomposition of its 2x2 matrix.
+    ``bw`` (1/s, ``c / mw + bw >= 0``) is a rate of the relative velocity on the water
+    alone (free water's bed resistances at the skeleton's velocity;
+    :mod:`~landlab_geoflow.kernels.free_water`): the water's equation reads
+    ``dv_w/dt = a_w - (C / m_w + b_w)(v_w - v_s) - k_M v_w``.
 
     Returns
     -------
@@ -123,7 +129,7 @@ def local_step(ms, mw, c, vsx, vsy, vwx, vwy, asx, asy, awx, awy, f, bx, by, dt,
         return (vwx, vwy, w1x, w1y, vwx, vwy, wbx, wby, 0.0)
     drag = mw > 0.0 and c > 0.0
     # water with the solid held at rest for the whole step
-    kw = c / mw + km if drag else km
+    kw = c / mw + bw + km if drag else km
     hwx, hbx = _relax(vwx, awx, kw, dt)
     hwy, hby = _relax(vwy, awy, kw, dt)
     sp0 = math.sqrt(vsx * vsx + vsy * vsy)
@@ -143,8 +149,8 @@ def local_step(ms, mw, c, vsx, vsy, vwx, vwy, asx, asy, awx, awy, f, bx, by, dt,
     fh = f / q
     aex = asx - fh * ex
     aey = asy - fh * ey
-    if drag and km > 0.0:
-        a, b = c / ms, c / mw
+    if drag and (km > 0.0 or bw != 0.0):
+        a, b = c / ms, c / mw + bw
         s1x, w1x, sbx, wbx = _coupled(vsx, vwx, aex, awx, a, b, km, dt)
         s1y, w1y, sby, wby = _coupled(vsy, vwy, aey, awy, a, b, km, dt)
     elif drag:
@@ -183,7 +189,7 @@ def local_step(ms, mw, c, vsx, vsy, vwx, vwy, asx, asy, awx, awy, f, bx, by, dt,
 
 
 @njit(cache=True, parallel=True)
-def interaction_update(own_is_solid, ms, mw, c, sv, wv, f, bx, by, dt, eps, km):
+def interaction_update(own_is_solid, ms, mw, c, sv, wv, f, bx, by, dt, eps, km, bw):
     """:func:`local_step` for every particle of one phase.
 
     The other phase's values at the particle come interpolated from its
@@ -198,6 +204,8 @@ def interaction_update(own_is_solid, ms, mw, c, sv, wv, f, bx, by, dt, eps, km):
         each particle, ``(vx, vy, ax, ay)``.
     km : ndarray (n,)
         Linear damping rate of the water velocity (Manning), 1/s.
+    bw : ndarray (n,)
+        Water-only rate of the relative velocity (free water), 1/s; zeros without.
 
     Returns
     -------
@@ -231,6 +239,7 @@ def interaction_update(own_is_solid, ms, mw, c, sv, wv, f, bx, by, dt, eps, km):
             dt,
             eps,
             km[i],
+            bw[i],
         )
         if own_is_solid:
             v1[i, 0], v1[i, 1], vb[i, 0], vb[i, 1] = r[0], r[1], r[4], r[5]

@@ -44,6 +44,7 @@ import numpy as np
 from ..kernels.basal import coulomb_deceleration
 from ..kernels.closure import densities
 from ..kernels.cross_interpolation import other_phase_values
+from ..kernels.free_water import WATER_VISCOSITY, free_water_coefficients, pore_drag_heights
 from ..kernels.interaction import drag_coefficient, interaction_update
 from ..kernels.partners import nearest_partners
 from ..kernels.sph_sums import shepard_weights
@@ -187,6 +188,16 @@ class Interphase:
             ctx.c_s = drag_coefficient(n_s, hw_at, rs, rw, g, d.s.mat.vt, m)
         if nw:
             ctx.c_w = drag_coefficient(n_w, d.w.hp, rs, rw, g, d.w.mat.vt, m)
+        if ns and nw and prm.max_porosity < 1.0:
+            # beyond the loosest packing the porous drag is the pore column's
+            for key, hs, hw in (("s", d.s.hp, hw_at), ("w", hs_at, d.w.hp)):
+                n_p, h_p, hf = pore_drag_heights(hs, hw, prm.max_porosity)
+                free = hf > 0.0
+                if free.any():
+                    vt = d.phase(key).mat.vt
+                    cp = drag_coefficient(n_p, h_p, rs, rw, g, vt, m)
+                    c = ctx.c_s if key == "s" else ctx.c_w
+                    c[free] = cp[free]
         return ctx
 
     def cross_values(self, vals_s, vals_w, ctx, f_s=None):
@@ -231,18 +242,33 @@ class Interphase:
         if ns:
             ds = d.s
             km = self._manning_rate(w_at_s[:, 0], w_at_s[:, 1], ds)
+            c, bw, km = self._free_water(ds, ds.hp, ctx.hw_at, own_s, w_at_s, ctx.c_s, km)
             vs1, vsb, held = interaction_update(
-                True, rs * ds.hp, rw * ctx.hw_at, ctx.c_s, own_s, w_at_s, f_s, ds.bx, ds.by,
-                dt, eps, km,
+                True, rs * ds.hp, rw * ctx.hw_at, c, own_s, w_at_s, f_s, ds.bx, ds.by,
+                dt, eps, km, bw,
             )  # fmt: skip
         if nw:
             dw = d.w
             km = self._manning_rate(own_w[:, 0], own_w[:, 1], dw)
+            c, bw, km = self._free_water(dw, ctx.hs_at, dw.hp, s_at_w, own_w, ctx.c_w, km)
             vw1, vwb, _ = interaction_update(
-                False, rs * ctx.hs_at, rw * dw.hp, ctx.c_w, s_at_w, own_w, ctx.f_at_w, dw.bx,
-                dw.by, dt, eps, km,
+                False, rs * ctx.hs_at, rw * dw.hp, c, s_at_w, own_w, ctx.f_at_w, dw.bx,
+                dw.by, dt, eps, km, bw,
             )  # fmt: skip
         return vs1, vsb, held, vw1, vwb
+
+    def _free_water(self, d, hs, hw, vs, vw, c, km):
+        """The drag coefficient, the water-only relative rate and the water damping
+        rate at the particles of evaluation ``d`` (phase record), with free water
+        beyond ``max_porosity`` (:mod:`~landlab_geoflow.kernels.free_water`); the
+        mixture's ``c``, zeros and ``km`` without."""
+        prm = self.params
+        if prm.max_porosity >= 1.0 or hs.size == 0 or not self.state.s.size:
+            return c, np.zeros(c.shape[0]), km
+        return free_water_coefficients(
+            hs, hw, vs, vw, d.bx, d.by, d.sf, c, km, prm.max_porosity, d.mat.manning_n,
+            prm.water_density, prm.gravity, WATER_VISCOSITY,
+        )  # fmt: skip
 
     def _manning_rate(self, vx, vy, d):
         """Manning's resistance of the water as a linear damping rate (1/s) at the

@@ -55,6 +55,7 @@ RANGES = {
     "bed_slope_angle": (-90.0, 90.0, False, False, "deg"),
     "arrival_depth": (0.0, None, False, False, "m"),
     "max_time_step": (0.0, None, False, False, "s"),
+    "max_porosity": (0.0, 1.0, False, True, "-"),
 }
 #: Parameters that may vary in space: a number, a node field's name or a node array.
 SPATIAL = ("basal_friction_angle", "turbulence_coefficient", "manning_n", "terminal_velocity")
@@ -173,6 +174,7 @@ class FlowParameters:
     wall_correction: bool = True
     smoothing_length_law: str = "isotropic"
     partner_coupling: str = "nearest"
+    max_porosity: float = 1.0
 
     def __post_init__(self):
         conv = {}

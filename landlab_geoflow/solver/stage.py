@@ -39,6 +39,7 @@ from ..kernels.basal import voellmy_acceleration
 from ..kernels.boundaries import wall_kernel_fraction
 from ..kernels.closure import closure, densities
 from ..kernels.forces import momentum_sum, pressure_coefficients, terrain_acceleration
+from ..kernels.free_water import pore_drag_heights
 from ..kernels.sph_sums import cross_height, height_newton, shepard
 from .materials import Materials, MaterialValues
 from .neighbour_lists import StepLists
@@ -93,18 +94,31 @@ def closure_report(c, params, s_r) -> dict:
     """Closure and bed data of phase stage ``c`` (copies; empty arrays for None):
     ``n``, ``alpha``, ``h``, ``hs``, ``hw``, ``g_n``, ``slope_factor`` and the densities
     ``rho_1``, ``rho_2``, ``rho_bar``, ``rho_prime``, and the drag's ``terminal_velocity``
-    there."""
+    there; and the skeleton's ``skeleton_height``, ``skeleton_porosity``,
+    ``skeleton_rho_1`` and ``free_water_height``: ``h``, ``n``, ``rho_1`` and 0, except
+    where the water exceeds the pore volume at ``max_porosity`` (free water,
+    docs/free_water.md): there ``h_s / (1 - n_max)``, ``n_max``, the saturated density at
+    ``n_max`` and the water beyond the pores."""
+    keys = ("n", "alpha", "h", "hs", "hw", "g_n", "slope_factor", "rho_1", "rho_2",
+            "rho_bar", "rho_prime", "terminal_velocity", "skeleton_height",
+            "skeleton_porosity", "skeleton_rho_1", "free_water_height")  # fmt: skip
     if c is None:
         e = np.zeros(0)
-        keys = ("n", "alpha", "h", "hs", "hw", "g_n", "slope_factor", "rho_1", "rho_2",
-                "rho_bar", "rho_prime", "terminal_velocity")  # fmt: skip
         return {k: e.copy() for k in keys}
-    rho1, rho2, rhob, rhop = densities(c.n, c.alpha, params.solid_density,
-                                       params.water_density, s_r)  # fmt: skip
+    rs, rw = params.solid_density, params.water_density
+    rho1, rho2, rhob, rhop = densities(c.n, c.alpha, rs, rw, s_r)
+    n_max = params.max_porosity
+    _, _, hf = pore_drag_heights(c.hp, c.hcross, n_max)
+    free = hf > 0.0
+    hk = np.where(free, c.hp / (1.0 - n_max if n_max < 1.0 else 1.0), c.h)
+    nk = np.where(free, n_max, c.n)
+    rho1k = np.where(free, (1.0 - n_max) * rs + n_max * rw, rho1)
     return dict(n=c.n.copy(), alpha=c.alpha.copy(), h=c.h.copy(), hs=c.hp.copy(),
                 hw=c.hcross.copy(), g_n=c.g_n.copy(), slope_factor=c.sf.copy(), rho_1=rho1,
                 rho_2=rho2, rho_bar=rhob, rho_prime=rhop,
-                terminal_velocity=c.mat.vt.copy())  # fmt: skip
+                terminal_velocity=c.mat.vt.copy(), skeleton_height=hk,
+                skeleton_porosity=nk, skeleton_rho_1=rho1k,
+                free_water_height=hf)  # fmt: skip
 
 
 @dataclass
