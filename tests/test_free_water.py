@@ -177,3 +177,32 @@ def test_max_porosity_is_validated():
     for bad in (0.0, 1.5, -0.1):
         with pytest.raises(ValueError, match="max_porosity"):
             SPHTwoPhaseFlow(grid, max_porosity=bad)
+
+
+def test_free_water_head_is_not_loading_of_the_skeleton():
+    """Free water poured over a saturated skeleton (h_s = 0.6 m at n_max = 0.4, 0.2 m of
+    free water, raised to 0.4 m) adds hydrostatic head only: the consolidation columns
+    span the 1 m skeleton and no excess pore pressure appears (2.4e-7 Pa, round-off;
+    2026-12-20). Read as one porous mixture (n_max = 1) the same water thickens the column
+    to 1.4 m and loads it: 1,177 Pa at the base."""
+    from landlab_geoflow import PoreConsolidation
+
+    out = {}
+    for n_max in (0.4, 1.0):
+        _, flow = periodic_layer(0.6, 0.6, n=8, dx=1.0, max_porosity=n_max,
+                                 particle_spacing=0.5)  # fmt: skip
+        pore = PoreConsolidation(flow.grid, flow=flow, consolidation_coefficient=1e-12)
+        flow.run_one_step(0.1)
+        pore.run_one_step(0.1)
+        before = pore.column_height.copy()
+        flow.add_material(water_volume=np.asarray(flow.water_particles.volume) / 3.0)
+        flow.run_one_step(0.1)
+        pore.run_one_step(0.1)
+        out[n_max] = (before, pore.column_height, flow.basal_excess_pore_pressure)
+    before, after, dp = out[0.4]
+    np.testing.assert_allclose(before, 1.0, rtol=1e-3)
+    np.testing.assert_array_equal(after, before)
+    assert np.abs(dp).max() < 1e-3  # Pa (round-off of the unchanged skeleton height)
+    before, after, dp = out[1.0]
+    np.testing.assert_allclose(after, 1.4, rtol=1e-3)
+    assert dp.min() > 100.0, dp.min()  # Pa: the mixture reading loads the column

@@ -54,7 +54,7 @@ def test_target_is_an_argument_with_the_same_default(part, arg, dotted):
 
 def test_every_part_has_targets():
     assert sorted(targets()) == sorted(RECEIVERS)
-    assert len(targets()["flow"]) == 19
+    assert len(targets()["flow"]) == 20
 
 
 def test_closure_targets_also_fit_the_flow_closure():
