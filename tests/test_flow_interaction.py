@@ -181,20 +181,18 @@ def _locked_slope_offset(t_end, cfl):
     """Water centroid minus solid centroid (m) of a locked mixture sliding down a Manning
     slope: 1-D periodic strip at 8 deg, friction 4 deg, Manning 0.05, V_T = 1e-3 m/s
     (lambda ~ 1e4 1/s), 1.2 m solid + 0.8 m water over 40 m, particles at 0.5 m."""
-    from landlab import RasterModelGrid
+    from flow_cases import mixture_strip
 
-    from landlab_geoflow import SPHTwoPhaseFlow
-
-    dx, period = 0.5, 200.0
-    grid = RasterModelGrid((3, int(period / dx)), xy_spacing=dx)
-    grid.set_looped_boundaries(True, True)
-    grid.add_zeros("topographic__elevation", at="node")
-    rel = (grid.x_of_node > 20.0) & (grid.x_of_node < 60.0)
-    grid.add_field("debris_flow__release_solid_thickness", np.where(rel, 1.2, 0.0), at="node")
-    grid.add_field("debris_flow__release_water_thickness", np.where(rel, 0.8, 0.0), at="node")
-    flow = SPHTwoPhaseFlow(grid, dimension=1, bed_slope_angle=8.0, basal_friction_angle=4.0,
-                           manning_n=0.05, terminal_velocity=1e-3, particle_spacing=dx,
-                           cfl=cfl)  # fmt: skip
+    period = 200.0
+    flow = mixture_strip(
+        period,
+        True,
+        bed_slope_angle=8.0,
+        basal_friction_angle=4.0,
+        manning_n=0.05,
+        terminal_velocity=1e-3,
+        cfl=cfl,
+    )
     flow.run_one_step(t_end)
     s, w = flow.solid_particles, flow.water_particles
     ref = s.x[0]

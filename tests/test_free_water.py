@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 import pytest
-from flow_cases import periodic_layer, ritter_strip
+from flow_cases import mixture_strip, periodic_layer, ritter_strip
 from landlab import RasterModelGrid
 
 from landlab_geoflow import SPHTwoPhaseFlow
@@ -133,16 +133,15 @@ def test_a_mixture_inside_its_packing_is_unchanged():
 def _slope_strip(max_porosity, t_end):
     """1-D strip down an 8 deg plane, open at both ends, friction 12 deg, Manning 0.05,
     V_T = 1e-3 m/s: 1.2 m solid + 0.8 m water (n = 0.4) over 40 m, particles at 0.5 m."""
-    dx = 0.5
-    grid = RasterModelGrid((3, int(300 / dx)), xy_spacing=dx)
-    grid.set_looped_boundaries(True, False)
-    grid.add_zeros("topographic__elevation", at="node")
-    rel = (grid.x_of_node > 20.0) & (grid.x_of_node < 60.0)
-    grid.add_field("debris_flow__release_solid_thickness", np.where(rel, 1.2, 0.0), at="node")
-    grid.add_field("debris_flow__release_water_thickness", np.where(rel, 0.8, 0.0), at="node")
-    flow = SPHTwoPhaseFlow(grid, dimension=1, bed_slope_angle=8.0, basal_friction_angle=12.0,
-                           manning_n=0.05, terminal_velocity=1e-3, particle_spacing=dx,
-                           max_porosity=max_porosity)  # fmt: skip
+    flow = mixture_strip(
+        300.0,
+        False,
+        bed_slope_angle=8.0,
+        basal_friction_angle=12.0,
+        manning_n=0.05,
+        terminal_velocity=1e-3,
+        max_porosity=max_porosity,
+    )
     v0 = flow.water_volume
     free = []
     t = 0.0
