@@ -49,6 +49,13 @@ MASK = "drainage_screen__mask"
 DRAINED = "drainage_screen__drained_water_depth"
 
 
+def _head_ratio(st):
+    """``h / h_k`` per solid particle: the flow's height over the skeleton's (1 without
+    free water; docs/free_water.md)."""
+    hk = st["skeleton_height"]
+    return np.divide(st["h"], hk, out=np.ones_like(hk), where=hk > 0.0)
+
+
 class DrainageScreen(Component):
     """Drained base and water outflow over permeable screens.
 
@@ -208,10 +215,13 @@ class DrainageScreen(Component):
             cv = self._pore.consolidation_coefficient_at_particles
             q = cv / self._pore.oedometric_modulus * grad
         else:
+            # Darcy through the skeleton to a drained base: gradient 1, or h / h_k under
+            # ponded free water (its head drives the seepage, docs/free_water.md)
             q = (
                 f.drag_permeability(st["skeleton_porosity"], st["terminal_velocity"])
                 * st["g_n"]
                 / f.gravity
+                * _head_ratio(st)
             )
         return np.where(st["alpha"] * st["h"] > 0.0, np.maximum(q, 0.0), 0.0)
 
@@ -271,4 +281,5 @@ class DrainageScreen(Component):
             return
         st = f.solid_state
         base = np.where(over, -f.water_density * st["g_n"] * st["alpha"] * st["h"], 0.0)
-        f.set_pore_pressure(base, np.where(over, 0.5 * base, 0.0))
+        # the excess falls linearly over the skeleton (free water above it is hydrostatic)
+        f.set_pore_pressure(base, np.where(over, 0.5 * base / _head_ratio(st), 0.0))

@@ -446,7 +446,10 @@ class PoreConsolidation(Component):
                 at[name].fill(0.0)
             return
         basal = self._p[:, 0].copy()
-        f.set_pore_pressure(basal, trapezoidal_mean(self._p))
+        # the flow integrates the mean over its height h; the column spans h_k
+        share = np.divide(st["h"], st["h_total"], out=np.ones_like(st["h"]),
+                          where=st["h_total"] > 0.0)  # fmt: skip
+        f.set_pore_pressure(basal, trapezoidal_mean(self._p) * share)
         vol = np.asarray(f.solid_particles.volume)
         total_p = f.water_density * st["g_n"] * st["alpha"] * st["h_total"] + basal
         sigma = st["g_n"] * st["h_total"] * st["rho_bar"]

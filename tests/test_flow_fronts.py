@@ -124,7 +124,7 @@ def test_stoker_exact_solution_is_continuous_where_it_should_be():
     tail = um - c  # the fan ends where it meets the plateau
     h = stoker_exact(np.array([tail - 1e-9, tail + 1e-9, s - 1e-9, s + 1e-9]), 1.0, H0, 0.2)
     assert h[0] == pytest.approx(h[1], abs=1e-6) and h[1] == pytest.approx(hm)
-    assert h[3] == pytest.approx(0.2)
+    assert h[2] == pytest.approx(hm) and h[3] == pytest.approx(0.2)  # the shock
 
 
 @pytest.mark.xfail(

@@ -74,6 +74,24 @@ def test_coefficients_tend_to_pure_water_as_the_skeleton_vanishes():
         assert 0.0 <= c / (RHO_W * hw) + b < 1e-4
 
 
+def test_coefficients_on_a_slope_tend_to_the_flows_manning_rate():
+    """On a 30 deg bed (area factor sf = 1.1547) the free layer's stresses count per
+    horizontal area, as the mixture's Manning rate does: as h_s -> 0 the damping tends to
+    g n^2 |V| / h_n^(4/3) with the bed-normal depth h_n = h / sf and |V| the speed along
+    the bed."""
+    bx = math.tan(math.radians(30.0))
+    sf = math.sqrt(1.0 + bx * bx)
+    hw, vx = 1.0, 2.0
+    speed = vx * sf  # along the bed
+    pure = G * 0.05**2 * speed / (hw / sf) ** (4.0 / 3.0)
+    for hs in (1e-5, 1e-7):
+        hc = 0.4 * hs / 0.6
+        c = drag_coefficient_point(0.4, hc, RHO_S, RHO_W, G, 0.015, 1.0)
+        _, _, k = free_water_point(hs, hw, vx, 0.0, vx, 0.0, bx, 0.0, sf, c, pure, 0.4, 0.05,
+                                   RHO_W, G, WATER_VISCOSITY)  # fmt: skip
+        assert k == pytest.approx(pure, rel=10 * hs)
+
+
 def _held_skeleton(max_porosity, t_end=60.0):
     """A saturated skeleton held by friction (35 deg on a 3 deg plane; h_s = 0.6 m, 0.4 m of
     pore water at n_max = 0.4) under 0.6 m of water: 0.2 m of it free when n_max = 0.4.
@@ -163,7 +181,7 @@ def test_free_water_leaves_its_skeleton_and_volumes_stay_exact():
     volume stays exact; with n_max = 1 the phases stay locked (offset 0.3 mm)."""
     offset, free = _slope_strip(0.3, 16.0)
     assert offset > 5.0
-    assert free.min() < free.max()  # the partition changes; the volume does not
+    assert free.max() - free.min() > 0.1  # m3: the partition changes; the volume does not
     assert free[0] == pytest.approx((0.8 - 0.3 / 0.7 * 1.2) * 40.0 * 1.5, rel=0.02)
     locked, free_locked = _slope_strip(1.0, 16.0)
     assert abs(locked) < 0.01

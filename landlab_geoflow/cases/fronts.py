@@ -19,7 +19,7 @@ line every 5 mm: the farthest point at 1 %, 5 % and 10 % of h0, interpolated
 linearly to the crossing. L1 is ``sum |h - h_exact| / sum h_exact`` over the
 rarefaction (Ritter), the fan (Mangeney) or the fan and the plateau (Stoker).
 
-``python -m landlab_geoflow.cases.fronts --out DIR`` runs both cases with both
+``python -m landlab_geoflow.cases.fronts --out DIR`` runs Ritter and Mangeney with both
 smoothing-length laws (``"isotropic"``, ``"stretched"``) at particles h0/16 (Ritter)
 and h0/8 (Mangeney), prints the fronts and writes ``fronts.png`` (computed against
 exact profiles, fronts marked) and ``fronts.csv``.

@@ -56,9 +56,7 @@ _ITERATIONS = 4  # of the free layer's share of the relative motion
 @njit(cache=True, inline="always")
 def _share(hp, hf, hw, cp, cf):
     """beta_f: the free layer's relative speed per unit mean relative speed."""
-    if cp > 0.0:
-        return hf * hw / (cf * (hp * hp / cp + hf * hf / cf))
-    return hw / hf
+    return hf * hw / (cf * (hp * hp / cp + hf * hf / cf))
 
 
 @njit(cache=True, inline="always")
@@ -76,11 +74,13 @@ def free_water_point(hs, hw, vsx, vsy, vwx, vwy, bx, by, sf, c, km, n_max, n_m, 
 
     ``hs``, ``hw``: partial heights (vertical); ``c``: the drag coefficient of the
     pore column (the mixture's within the packing, else the drag law's at ``n_max``
-    for the pore water ``h_c``; :func:`pore_drag_heights`); ``km``: the mixture's
-    Manning damping rate; ``sf``: the bed's area factor (bed-normal height = height /
-    sf); ``n_m``: Manning's n.
+    for the pore water ``h_c``; :func:`pore_drag_heights`; without drag, ``c <= 0``,
+    the phases are not coupled and the mixture's values are returned); ``km``: the
+    mixture's Manning damping rate; ``sf``: the bed's area factor (bed-normal height =
+    height / sf; stresses per bed area are ``sf`` times smaller than per horizontal
+    area); ``n_m``: Manning's n.
     """
-    if hs <= 0.0 or hw <= 0.0 or n_max >= 1.0:
+    if hs <= 0.0 or hw <= 0.0 or n_max >= 1.0 or c <= 0.0:
         return c, 0.0, km
     hc = n_max * hs / (1.0 - n_max)
     if hw <= hc:
@@ -93,8 +93,9 @@ def free_water_point(hs, hw, vsx, vsy, vwx, vwy, bx, by, sf, c, km, n_max, n_m, 
     u = _speed(ux, uy, bx, by)
     hk = hs + hp
     phi = hk / (hk + hf)
-    manning = rho_w * g * n_m * n_m / hfn ** (1.0 / 3.0)
-    laminar = 3.0 * mu / hfn
+    # per unit horizontal area (the masses are): the bed-area stress times sf
+    manning = rho_w * g * n_m * n_m * sf / hfn ** (1.0 / 3.0)
+    laminar = 3.0 * mu * sf / hfn
     # the free layer's share of the relative motion, beta_f, and its resistance C_f depend
     # on each other (Manning's coefficient grows with the layer's speed): start from the
     # laminar film alone (the largest share) and iterate with geometric means
@@ -105,12 +106,8 @@ def free_water_point(hs, hw, vsx, vsy, vwx, vwy, bx, by, sf, c, km, n_max, n_m, 
     cf = _resistance(laminar, manning, phi, beta_f, u, vsx, vsy, ux, uy, bx, by)
     vf = _speed(vsx + beta_f * ux, vsy + beta_f * uy, bx, by)
     k_b = (1.0 - phi) * manning * vf  # against the uncovered bed (absolute velocity)
-    if c > 0.0:
-        d = hp * hp / c + hf * hf / cf
-        beta_p = hp * hw / (c * d)
-    else:
-        d = hf * hf / cf
-        beta_p = 0.0
+    d = hp * hp / c + hf * hf / cf
+    beta_p = hp * hw / (c * d)
     c_eff = hw * hw / d
     beta_f = hf * hw / (cf * d)
     c_solid = c_eff - k_b * beta_f  # the bed's share of the free layer is not on the solid

@@ -80,7 +80,7 @@ def _relax(v, a, k, dt):
 @njit(cache=True, inline="always")
 def _coupled(vs, vw, r_s, r_w, a, b, k, dt):
     """One component of ``dv_s/dt = r_s + a (v_w - v_s)``,
-    ``dv_w/dt = r_w - b (v_w - v_s) - k v_w`` over ``dt`` (a, b, k > 0): end and mean
+    ``dv_w/dt = r_w - b (v_w - v_s) - k v_w`` over ``dt`` (a > 0, b > 0, k >= 0): end and mean
     velocities ``(s1, w1, sb, wb)`` from the eigen-decomposition of the 2x2 matrix
     (eigenvalues ``-mu1 < -mu2 < 0``)."""
     ws = a * (vw - vs) + r_s  # initial rates A v0 + r
@@ -151,6 +151,8 @@ def local_step(
     aey = asy - fh * ey
     if drag and (km > 0.0 or bw != 0.0):
         a, b = c / ms, c / mw + bw
+        if bw != 0.0:  # the free-water rate may cancel the drag's: keep the modes apart
+            b = max(b, 1e-9 * (a + km))
         s1x, w1x, sbx, wbx = _coupled(vsx, vwx, aex, awx, a, b, km, dt)
         s1y, w1y, sby, wby = _coupled(vsy, vwy, aey, awy, a, b, km, dt)
     elif drag:
