@@ -5,7 +5,8 @@ pore water. Water beyond it, ``h_f = h_w - min(h_w, h_c)``, is free water: it fe
 no porous drag. With one water velocity per particle, the water column is split
 quasi-steadily into its pore part ``h_p`` (porous drag ``C_p``, the drag law at
 ``n_max``) and its free part ``h_f`` (a laminar film drag and Manning's resistance
-against the skeleton surface, ``C_f``), both driven by the same acceleration, so
+against the skeleton surface and the uncovered bed, ``C_f``), both driven by the same
+acceleration, so
 that the column's mean relative velocity feels
 
     C_eff = h_w^2 / (h_p^2 / C_p + h_f^2 / C_f)
@@ -18,7 +19,8 @@ by ``h_p / h_w``) and on the free water over the fraction ``1 - phi`` of the bed
 that the skeleton does not cover, ``phi = h_k / (h_k + h_f)`` (``h_k = h_s + h_p``,
 the skeleton's height), each at its own layer velocity. In the local two-body solve
 (:func:`~landlab_geoflow.kernels.interaction.local_step`) this gives the drag
-coefficient ``C_eff``, a water damping rate ``k`` and a water-only relative rate
+coefficient on the solid ``C_s = C_eff - k_b beta_f`` (the bed's share of the free
+layer is not on the solid), a water damping rate ``k`` and a water-only relative rate
 ``b_w`` (the velocity of the skeleton in the bed terms).
 
 Without free water (``h_f = 0``) the coefficients are exactly the mixture's.
@@ -31,8 +33,8 @@ Examples
 (3000.0, 0.0, 0.01)
 >>> c, bw, k = free_water_point(0.6, 0.6, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0, 1.0, 3000.0,
 ...                             0.01, 0.4, 0.05, 1000.0, 9.81, 1e-3)
->>> round(c, 3) < 3000.0  # 0.2 m of free water: the column's drag falls
-True
+>>> round(c, 3), round(bw, 6), round(k, 6)  # 0.2 m of free water: the drag falls
+(461.862, 0.023058, 0.022935)
 """
 
 import math
@@ -126,7 +128,7 @@ def free_water_coefficients(hs, hw, vs, vw, bx, by, sf, cp, km, n_max, n_m, rho_
     ``vs``, ``vw``: (n, >=2) velocities of the solid and the water at the particles;
     ``cp``: the drag coefficient of each point's pore column
     (:func:`pore_drag_heights` gives its heights); ``km``, ``n_m``: per particle.
-    Returns arrays ``C_eff``, ``b_w``, ``k``.
+    Returns arrays ``C_s``, ``b_w``, ``k``.
     """
     n = hs.shape[0]
     c_out = np.empty(n)
