@@ -110,9 +110,10 @@ def similarity_plane(dx=2.0, **kw):
     return grid, flow
 
 
-def mixture_strip(length, looped, **kw):
-    """1-D strip of ``length`` m (looped along x when ``looped``): 1.2 m solid + 0.8 m water
-    (n = 0.4) over 20 < x < 60 m, particles at 0.5 m; flow keywords ``kw``."""
+def mixture_strip(length, looped, basal_friction_angle, **kw):
+    """1-D strip of ``length`` m (looped along x when ``looped``) down an 8 deg Manning slope
+    (n_m = 0.05, V_T = 1e-3 m/s): 1.2 m solid + 0.8 m water (n = 0.4) over 20 < x < 60 m,
+    particles at 0.5 m; further flow keywords ``kw``."""
     dx = 0.5
     grid = RasterModelGrid((3, int(length / dx)), xy_spacing=dx)
     grid.set_looped_boundaries(True, looped)
@@ -120,4 +121,6 @@ def mixture_strip(length, looped, **kw):
     rel = (grid.x_of_node > 20.0) & (grid.x_of_node < 60.0)
     grid.add_field("debris_flow__release_solid_thickness", np.where(rel, 1.2, 0.0), at="node")
     grid.add_field("debris_flow__release_water_thickness", np.where(rel, 0.8, 0.0), at="node")
-    return SPHTwoPhaseFlow(grid, dimension=1, particle_spacing=dx, **kw)
+    return SPHTwoPhaseFlow(grid, dimension=1, particle_spacing=dx, bed_slope_angle=8.0,
+                           basal_friction_angle=basal_friction_angle, manning_n=0.05,
+                           terminal_velocity=1e-3, **kw)  # fmt: skip

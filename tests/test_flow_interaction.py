@@ -184,15 +184,7 @@ def _locked_slope_offset(t_end, cfl):
     from flow_cases import mixture_strip
 
     period = 200.0
-    flow = mixture_strip(
-        period,
-        True,
-        bed_slope_angle=8.0,
-        basal_friction_angle=4.0,
-        manning_n=0.05,
-        terminal_velocity=1e-3,
-        cfl=cfl,
-    )
+    flow = mixture_strip(period, True, 4.0, cfl=cfl)
     flow.run_one_step(t_end)
     s, w = flow.solid_particles, flow.water_particles
     ref = s.x[0]

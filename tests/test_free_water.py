@@ -151,15 +151,7 @@ def test_a_mixture_inside_its_packing_is_unchanged():
 def _slope_strip(max_porosity, t_end):
     """1-D strip down an 8 deg plane, open at both ends, friction 12 deg, Manning 0.05,
     V_T = 1e-3 m/s: 1.2 m solid + 0.8 m water (n = 0.4) over 40 m, particles at 0.5 m."""
-    flow = mixture_strip(
-        300.0,
-        False,
-        bed_slope_angle=8.0,
-        basal_friction_angle=12.0,
-        manning_n=0.05,
-        terminal_velocity=1e-3,
-        max_porosity=max_porosity,
-    )
+    flow = mixture_strip(300.0, False, 12.0, max_porosity=max_porosity)
     v0 = flow.water_volume
     free = []
     t = 0.0

@@ -108,11 +108,14 @@ def closure_report(c, params, s_r) -> dict:
     rs, rw = params.solid_density, params.water_density
     rho1, rho2, rhob, rhop = densities(c.n, c.alpha, rs, rw, s_r)
     n_max = params.max_porosity
-    _, _, hf = pore_drag_heights(c.hp, c.hcross, n_max)
-    free = hf > 0.0
-    hk = np.where(free, c.hp / (1.0 - n_max if n_max < 1.0 else 1.0), c.h)
-    nk = np.where(free, n_max, c.n)
-    rho1k = np.where(free, (1.0 - n_max) * rs + n_max * rw, rho1)
+    if n_max < 1.0:
+        _, _, hf = pore_drag_heights(c.hp, c.hcross, n_max)
+        free = hf > 0.0
+        hk = np.where(free, c.hp / (1.0 - n_max), c.h)
+        nk = np.where(free, n_max, c.n)
+        rho1k = np.where(free, (1.0 - n_max) * rs + n_max * rw, rho1)
+    else:  # no free water: the skeleton is the mixture
+        hf, hk, nk, rho1k = np.zeros(c.h.shape[0]), c.h.copy(), c.n.copy(), rho1.copy()
     return dict(n=c.n.copy(), alpha=c.alpha.copy(), h=c.h.copy(), hs=c.hp.copy(),
                 hw=c.hcross.copy(), g_n=c.g_n.copy(), slope_factor=c.sf.copy(), rho_1=rho1,
                 rho_2=rho2, rho_bar=rhob, rho_prime=rhop,
