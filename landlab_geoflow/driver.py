@@ -4,9 +4,11 @@ The loop is Landlab's operator splitting: at every step the flow advances
 first, then each process component (Dewatering, PoreConsolidation,
 DrainageScreen, in the order given) with the same ``dt``. Steps are shortened
 so that every output time is hit exactly. The run stops at ``end_time`` or,
-when ``kinetic_energy_fraction`` is given, once the kinetic energy of both
-phases has stayed below that fraction of its running peak for
-``quiet_duration`` seconds (deposition).
+when ``kinetic_energy_fraction`` is given, once the kinetic energy of each
+phase has stayed below that fraction of the phase's own running peak for
+``quiet_duration`` seconds (deposition): a water front that runs on after the
+solid has stopped keeps the run going, although its energy is a small share
+of the mixture's.
 
 After every step the volumes must balance (released + the processes'
 ``entrained_*_volume`` = in the domain + outflow + the processes'
@@ -46,6 +48,7 @@ __all__ = [
     "RunRecord",
     "kinetic_energy",
     "moving_particles",
+    "phase_kinetic_energies",
     "run_coupled",
 ]
 
@@ -59,16 +62,21 @@ DEFAULT_SNAPSHOT_FIELDS = (
 )
 
 
-def kinetic_energy(flow) -> float:
-    """Kinetic energy of both particle sets (J), with the true densities."""
-    e = 0.0
+def phase_kinetic_energies(flow) -> tuple[float, float]:
+    """Kinetic energies (J) of the solid and of the water particle set, with the true
+    densities."""
+    out = []
     for p, rho in (
         (flow.solid_particles, flow.solid_density),
         (flow.water_particles, flow.water_density),
     ):
-        if p.size:
-            e += 0.5 * rho * float(np.sum(p.volume * (p.vx**2 + p.vy**2)))
-    return e
+        out.append(0.5 * rho * float(np.sum(p.volume * (p.vx**2 + p.vy**2))) if p.size else 0.0)
+    return out[0], out[1]
+
+
+def kinetic_energy(flow) -> float:
+    """Kinetic energy of both particle sets (J), with the true densities."""
+    return sum(phase_kinetic_energies(flow))
 
 
 def moving_particles(flow, threshold: float = 1e-3) -> int:
@@ -171,8 +179,8 @@ def run_coupled(
     output_times : sequence of float
         Times (s, in [0, end_time]) at which node fields are snapshotted.
     kinetic_energy_fraction : float or None
-        Stop once the kinetic energy stays below this fraction of its peak for
-        ``quiet_duration`` seconds (only after the peak).
+        Stop once the kinetic energy of each phase stays below this fraction of
+        that phase's own peak for ``quiet_duration`` seconds (only after the peaks).
     snapshot_fields : sequence of str
         Node fields in the snapshots (missing ones are skipped).
     georef : GeoReference or None
@@ -216,9 +224,9 @@ class CoupledLoop:
         self.snaps = []
         self.balance = _VolumeBalance(flow, self.processes)
         self.t0 = self.t = flow.elapsed_time
-        self.hist_t, self.hist_e = [self.t], [kinetic_energy(flow)]
+        self.hist_t, self.hist_e = [self.t], [phase_kinetic_energies(flow)]
         self.hist_m = [moving_particles(flow)]
-        self.peak, self.quiet_since = self.hist_e[0], None
+        self.peak, self.quiet_since = self.hist_e[0], None  # per phase
         self.pending = list(outs)
         while self.pending and self.pending[0] <= self.t + 1e-12:
             self._snapshot(self.pending.pop(0))
@@ -264,7 +272,7 @@ class CoupledLoop:
                     raise
                 t = self.t = t + dt if t + dt < target - 1e-12 else target
                 self.steps += 1
-                e, m = kinetic_energy(flow), moving_particles(flow)
+                e, m = phase_kinetic_energies(flow), moving_particles(flow)
                 self.hist_t.append(t)
                 self.hist_e.append(e)
                 self.hist_m.append(m)
@@ -274,9 +282,8 @@ class CoupledLoop:
                     self._snapshot(self.pending.pop(0))
                 bar.update(t - self.t0, m)
                 if self.kinetic_energy_fraction is not None:
-                    self.peak = max(self.peak, e)
-                    peak = self.peak
-                    if peak > 0.0 and e < self.kinetic_energy_fraction * peak and e < peak:
+                    self.peak = peak = tuple(max(a, b) for a, b in zip(self.peak, e, strict=True))
+                    if self._quiet(e, peak):
                         self.quiet_since = t if self.quiet_since is None else self.quiet_since
                         if t - self.quiet_since >= self.quiet_duration:
                             self.reason = "deposition"
@@ -296,11 +303,18 @@ class CoupledLoop:
             self.reason = "end_time"
         return self.record()
 
+    def _quiet(self, e, peak) -> bool:
+        """Each phase that has moved is below the fraction of its own peak."""
+        frac = self.kinetic_energy_fraction
+        moved = [(a, b) for a, b in zip(e, peak, strict=True) if b > 0.0]
+        return bool(moved) and all(a < frac * b and a < b for a, b in moved)
+
     def record(self) -> RunRecord:
         """The :class:`RunRecord` of the finished loop."""
         t = self.t
         if self.reason == "deposition" and (not self.snaps or float(self.snaps[-1].time[0]) < t):
             self._snapshot(t)
+        e = np.asarray(self.hist_e, dtype=float).reshape(-1, 2)
         ds = (
             xr.concat(
                 self.snaps, dim="time", data_vars="minimal", coords="minimal", compat="override"
@@ -317,7 +331,9 @@ class CoupledLoop:
             particle_steps=self.flow.particle_steps - self.ps0,
             history=dict(
                 time=np.asarray(self.hist_t),
-                kinetic_energy=np.asarray(self.hist_e),
+                kinetic_energy=e.sum(axis=1),
+                solid_kinetic_energy=e[:, 0],
+                water_kinetic_energy=e[:, 1],
                 moving_particles=np.asarray(self.hist_m, dtype=np.int64),
             ),  # fmt: skip
         )

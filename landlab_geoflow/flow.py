@@ -467,6 +467,18 @@ class SPHTwoPhaseFlow(Component):
         sr = self._state.closure.upper_layer_saturation
         return closure_report(self._stage.s, self._params, sr)
 
+    @property
+    def water_layers(self) -> dict:
+        """The water's pore and free layers at the solid particles (copies):
+        ``pore_velocity`` and ``free_velocity`` (ns, 2; m/s) and ``free_height`` (m).
+
+        The water particles carry the column's mean velocity; inside the exact solve
+        the column splits quasi-steadily into the pore water, held by the porous drag,
+        and the free water beyond ``max_porosity`` (docs/free_water.md). Without free
+        water both velocities are the water's at the particle.
+        """
+        return self._interphase.water_layers(self.current_stage)
+
     def sample(self, x, y, phase: str = "water"):
         """SPH height and velocity of one phase at arbitrary points (gauges, profiles).
 

@@ -4,8 +4,9 @@ Every plotting helper of the package: :func:`hillshade` (terrain shading, used
 by the run folder's map and the synthetic DEMs' previews), :func:`write_map`
 (``map.png`` of a run folder), :func:`plot_gauges` and :func:`plot_deposit`
 (the Trondheim flume's Figures 8 and 7), :func:`plot_profiles` (the dam
-break's Figure 5) and :func:`plot_fronts` (the fronts against the exact dam
-breaks). Matplotlib is imported on first use, with the ``Agg``
+break's Figure 5), :func:`plot_fronts` (the fronts against the exact dam
+breaks) and :func:`plot_phase_maps` (each phase's depth at snapshot times, like
+the Popocatepetl lahar's Figure 10 c-e). Matplotlib is imported on first use, with the ``Agg``
 backend; every PNG is written atomically.
 
 Examples
@@ -26,7 +27,15 @@ from landlab import NodeStatus
 
 from .terrain_io import atomic_path
 
-__all__ = ["hillshade", "plot_deposit", "plot_fronts", "plot_gauges", "plot_profiles", "write_map"]
+__all__ = [
+    "hillshade",
+    "plot_deposit",
+    "plot_fronts",
+    "plot_gauges",
+    "plot_phase_maps",
+    "plot_profiles",
+    "write_map",
+]
 
 
 def _pyplot(force=True):
@@ -113,6 +122,56 @@ def _save_map(plt, fig, ax, title, path) -> Path:
     ax.set_ylabel("y (m)")
     ax.set_title(title, fontsize=9)
     ax.ticklabel_format(useOffset=False, style="plain")
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png")
+    plt.close(fig)
+    return Path(path)
+
+
+def plot_phase_maps(result, times, path, threshold=0.01, labels=None) -> Path:
+    """Solid and water depth over the hillshade at each of ``times`` (one panel per phase
+    and time, stacked), cropped to the nodes wetter than ``threshold`` (m) in any panel;
+    ``labels`` (one string per time) go under the panels' titles."""
+    plt = _pyplot()
+    grid = result.grid
+    nr, nc = grid.shape
+    dx = grid.dx
+    z = np.array(grid.at_node["topographic__elevation"], dtype=float).reshape(nr, nc)
+    z[(grid.status_at_node == NodeStatus.CLOSED).reshape(nr, nc)] = np.nan
+    x0, y0 = grid.x_of_node[0] - dx / 2, grid.y_of_node[0] - dx / 2
+    ext = (x0, x0 + nc * dx, y0, y0 + nr * dx)
+    phases = (("debris_flow__solid_depth", "solid", "YlOrBr"),
+              ("debris_flow__water_depth", "water", "Blues"))  # fmt: skip
+    maps = {(t, name): result.snapshots.sel(time=t)[name].values.reshape(nr, nc)
+            for t in times for name, _, _ in phases}  # fmt: skip
+    wet = np.any([m > threshold for m in maps.values()], axis=0)
+    rows, cols = np.nonzero(wet)
+    pad = 20
+    r0, r1 = max(rows.min() - pad, 0), min(rows.max() + pad, nr - 1)
+    c0, c1 = max(cols.min() - pad, 0), min(cols.max() + pad, nc - 1)
+    span = (r1 - r0 + 1) / (c1 - c0 + 1)
+    panel = max(1.8, 9.0 * span + 0.9)  # inches per panel: one phase at one time, full width
+    fig, axes = plt.subplots(2 * len(times), 1, figsize=(11, panel * 2 * len(times)), dpi=110)
+    shade = np.ma.masked_invalid(np.where(np.isfinite(z), hillshade(z, dx), np.nan))
+    vmax = {}  # per phase, over the times: the 99th percentile of the wet depths
+    for name, _, _ in phases:
+        wet_d = np.concatenate([maps[(t, name)][maps[(t, name)] > threshold] for t in times])
+        vmax[name] = float(np.percentile(wet_d, 99)) if wet_d.size else 1.0
+    for i, t in enumerate(times):
+        for j, (name, label, cmap) in enumerate(phases):
+            ax = axes[2 * i + j]
+            ax.imshow(shade, origin="lower", extent=ext, cmap="gray", vmin=0, vmax=1)
+            m = np.ma.masked_less_equal(maps[(t, name)], threshold)
+            im = ax.imshow(m, origin="lower", extent=ext, cmap=cmap, vmin=0.0, vmax=vmax[name])
+            fig.colorbar(im, ax=ax, shrink=0.9, pad=0.01, label=f"{label} depth (m)")
+            ax.set_xlim(x0 + c0 * dx, x0 + (c1 + 1) * dx)
+            ax.set_ylim(y0 + r0 * dx, y0 + (r1 + 1) * dx)
+            ax.set_ylabel("y (m)")
+            ax.ticklabel_format(useOffset=False, style="plain")
+            extra = f"\n{labels[i]}" if labels is not None else ""
+            ax.set_title(f"{label} depth at {t:g} s (> {threshold:g} m){extra}", fontsize=9)
+    axes[-1].set_xlabel("x (m)")
     fig.tight_layout()
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png")

@@ -47,7 +47,8 @@ class RunRecord:
     particle_steps : int
         Particles advanced one time step, summed (both phases).
     history : dict
-        Time series per step: ``time``, ``kinetic_energy`` (J), ``moving_particles``.
+        Time series per step: ``time``, ``kinetic_energy`` (J, both phases),
+        ``solid_kinetic_energy`` and ``water_kinetic_energy`` (J), ``moving_particles``.
     """
 
     snapshots: xr.Dataset

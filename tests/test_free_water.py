@@ -129,6 +129,30 @@ def test_free_water_over_a_held_skeleton_drains_at_the_manning_speed():
     assert locked.free_water_volume == 0.0
 
 
+def test_the_layers_move_at_darcys_and_mannings_speeds():
+    """flow.water_layers over the held skeleton (measured 2026-12-20 at 60 s): the pore
+    water seeps at 3.759e-4 m/s against Darcy's k S / n_max = 3.738e-4 m/s, the free
+    water runs at 1.5685 m/s against Manning's 1.5648 m/s, and the layers' fluxes add up
+    to the water particles' mean flux."""
+    s = math.sin(math.radians(3.0))
+    flow = _held_skeleton(0.4)
+    layers = flow.water_layers
+    k = float(flow.drag_permeability(0.4, terminal_velocity=0.015))
+    assert layers["pore_velocity"][:, 0] == pytest.approx(k * s / 0.4, rel=0.02)
+    manning = 0.2 ** (2.0 / 3.0) * math.sqrt(s) / 0.05
+    assert layers["free_velocity"][:, 0] == pytest.approx(manning, rel=0.01)
+    assert layers["free_height"] == pytest.approx(0.2, rel=0.01)
+    flux = (
+        0.4 * layers["pore_velocity"][:, 0] + layers["free_height"] * layers["free_velocity"][:, 0]
+    )
+    hw = 0.4 + layers["free_height"]
+    assert float(np.mean(flux / hw)) == pytest.approx(float(flow.water_particles.vx.mean()),
+                                                      rel=1e-3)  # fmt: skip
+    locked = _held_skeleton(1.0).water_layers
+    np.testing.assert_array_equal(locked["pore_velocity"], locked["free_velocity"])
+    assert not np.any(locked["free_height"])
+
+
 def test_a_mixture_inside_its_packing_is_unchanged():
     """The two-phase Ritter strip keeps n = 0.42 everywhere (V1): with n_max = 0.45 no
     water is ever free and the run is bit-identical to the one without free water."""

@@ -70,23 +70,15 @@ def _resistance(laminar, manning, phi, beta_f, u, vsx, vsy, ux, uy, bx, by):
 
 
 @njit(cache=True)
-def free_water_point(hs, hw, vsx, vsy, vwx, vwy, bx, by, sf, c, km, n_max, n_m, rho_w, g, mu):
-    """``(C_s, b_w, k)`` at one point (see the module docstring): the drag coefficient
-    on the solid, the water-only relative rate and the water's damping rate.
-
-    ``hs``, ``hw``: partial heights (vertical); ``c``: the drag coefficient of the
-    pore column (the mixture's within the packing, else the drag law's at ``n_max``
-    for the pore water ``h_c``; :func:`pore_drag_heights`; without drag, ``c <= 0``,
-    the phases are not coupled and the mixture's values are returned); ``km``: the
-    mixture's Manning damping rate; ``sf``: the bed's area factor (bed-normal height =
-    height / sf; stresses per bed area are ``sf`` times smaller than per horizontal
-    area); ``n_m``: Manning's n.
-    """
+def _split(hs, hw, vsx, vsy, vwx, vwy, bx, by, sf, c, km, n_max, n_m, rho_w, g, mu):
+    """``(C_s, b_w, k, beta_p, beta_f)`` at one point: :func:`free_water_point`'s
+    coefficients and the layers' shares of the relative motion (both 1 where there
+    is no free water: both layers are the water)."""
     if hs <= 0.0 or hw <= 0.0 or n_max >= 1.0 or c <= 0.0:
-        return c, 0.0, km
+        return c, 0.0, km, 1.0, 1.0
     hc = n_max * hs / (1.0 - n_max)
     if hw <= hc:
-        return c, 0.0, km
+        return c, 0.0, km, 1.0, 1.0
     hp = hc
     hf = hw - hc
     mw = rho_w * hw
@@ -118,7 +110,41 @@ def free_water_point(hs, hw, vsx, vsy, vwx, vwy, bx, by, sf, c, km, n_max, n_m, 
     bw = (c_eff - c_solid) / mw - kbed - kp * (1.0 - beta_p)
     if c_solid / mw + bw < 0.0:  # keep the relative rate non-negative
         bw = -c_solid / mw
-    return c_solid, bw, kp + kbed
+    return c_solid, bw, kp + kbed, beta_p, beta_f
+
+
+@njit(cache=True)
+def free_water_point(hs, hw, vsx, vsy, vwx, vwy, bx, by, sf, c, km, n_max, n_m, rho_w, g, mu):
+    """``(C_s, b_w, k)`` at one point (see the module docstring): the drag coefficient
+    on the solid, the water-only relative rate and the water's damping rate.
+
+    ``hs``, ``hw``: partial heights (vertical); ``c``: the drag coefficient of the
+    pore column (the mixture's within the packing, else the drag law's at ``n_max``
+    for the pore water ``h_c``; :func:`pore_drag_heights`; without drag, ``c <= 0``,
+    the phases are not coupled and the mixture's values are returned); ``km``: the
+    mixture's Manning damping rate; ``sf``: the bed's area factor (bed-normal height =
+    height / sf; stresses per bed area are ``sf`` times smaller than per horizontal
+    area); ``n_m``: Manning's n.
+    """
+    c_s, bw, k, _, _ = _split(hs, hw, vsx, vsy, vwx, vwy, bx, by, sf, c, km, n_max, n_m,
+                              rho_w, g, mu)  # fmt: skip
+    return c_s, bw, k
+
+
+@njit(cache=True, parallel=True)
+def free_water_shares(hs, hw, vs, vw, bx, by, sf, cp, km, n_max, n_m, rho_w, g, mu):
+    """The pore and free layers' shares ``beta_p``, ``beta_f`` of the relative motion
+    at every point (the arguments of :func:`free_water_coefficients`): the layers move
+    at ``v_s + beta (v_w - v_s)``; both 1 where there is no free water."""
+    n = hs.shape[0]
+    bp = np.empty(n)
+    bf = np.empty(n)
+    for i in prange(n):
+        _, _, _, bp[i], bf[i] = _split(
+            hs[i], hw[i], vs[i, 0], vs[i, 1], vw[i, 0], vw[i, 1], bx[i], by[i], sf[i], cp[i],
+            km[i], n_max, n_m[i], rho_w, g, mu,
+        )  # fmt: skip
+    return bp, bf
 
 
 @njit(cache=True, parallel=True)

@@ -44,7 +44,12 @@ import numpy as np
 from ..kernels.basal import coulomb_deceleration
 from ..kernels.closure import densities
 from ..kernels.cross_interpolation import other_phase_values
-from ..kernels.free_water import WATER_VISCOSITY, free_water_coefficients, pore_drag_heights
+from ..kernels.free_water import (
+    WATER_VISCOSITY,
+    free_water_coefficients,
+    free_water_shares,
+    pore_drag_heights,
+)
 from ..kernels.interaction import drag_coefficient, interaction_update
 from ..kernels.partners import nearest_partners
 from ..kernels.sph_sums import shepard_weights
@@ -256,6 +261,38 @@ class Interphase:
                 dw.by, dt, eps, km, bw,
             )  # fmt: skip
         return vs1, vsb, held, vw1, vwb
+
+    def water_layers(self, d) -> dict:
+        """The water's layers at the solid particles at evaluation ``d``, from the
+        particles' present velocities: ``pore_velocity`` and ``free_velocity`` (ns, 2),
+        ``v_s + beta (v_w - v_s)`` with the quasi-steady shares of the exact solve
+        (:func:`~landlab_geoflow.kernels.free_water.free_water_shares`; ``v_w`` the
+        water's velocity at the particle), and ``free_height`` (m). Without free water
+        both velocities are the water's."""
+        st = self.state
+        ns, nw = st.s.size, st.w.size
+        if ns == 0 or nw == 0:
+            z = np.zeros((ns, 2))
+            return dict(pore_velocity=z, free_velocity=z.copy(), free_height=np.zeros(ns))
+        s, w = st.s, st.w
+        v0 = (s.vx, s.vy, w.vx, w.vy)
+        acc = tuple(np.zeros(a.shape[0]) for a in v0)
+        ctx = self.context(d, v0, acc, np.zeros(ns))
+        ds, prm = d.s, self.params
+        vs, vw = ctx.own_s[:, :2], ctx.w_at_s[:, :2]
+        hf = np.zeros(ns)
+        bp, bf = np.ones(ns), np.ones(ns)
+        if prm.max_porosity < 1.0:
+            _, _, hf = pore_drag_heights(ds.hp, ctx.hw_at, prm.max_porosity)
+            km = self._manning_rate(vw[:, 0], vw[:, 1], ds)
+            bp, bf = free_water_shares(
+                ds.hp, ctx.hw_at, np.ascontiguousarray(vs), np.ascontiguousarray(vw), ds.bx,
+                ds.by, ds.sf, ctx.c_s, km, prm.max_porosity, ds.mat.manning_n,
+                prm.water_density, prm.gravity, WATER_VISCOSITY,
+            )  # fmt: skip
+        rel = vw - vs
+        return dict(pore_velocity=vs + bp[:, None] * rel, free_velocity=vs + bf[:, None] * rel,
+                    free_height=hf)  # fmt: skip
 
     def _free_water(self, d, hs, hw, vs, vw, c, km):
         """The drag coefficient, the water-only relative rate and the water damping
