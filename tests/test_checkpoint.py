@@ -188,7 +188,7 @@ def test_failed_run_keeps_its_last_checkpoint(tmp_path, capsys, monkeypatch, ref
 
 
 def test_deposition_stop_resumes_identically(tmp_path):
-    """The deposition rule's state (peak energy, quiet time) goes through a checkpoint."""
+    """The deposition rule's state (peak energies, quiet time) goes through a checkpoint."""
     from landlab_geoflow.config import load_config
     from landlab_geoflow.model_setup import resume_run, run_config
 
@@ -197,7 +197,7 @@ def test_deposition_stop_resumes_identically(tmp_path):
     full = run_config(cfg, checkpoint_dir=tmp_path / "cp", progress=False)
     assert full.summary["stop_reason"] == "deposition"
     last = read_checkpoint(tmp_path / "cp").loop
-    assert last.t < full.summary["end_time_s"] and last.peak > 0.0
+    assert last.t < full.summary["end_time_s"] and max(last.peak) > 0.0  # per phase
     again = resume_run(tmp_path / "cp", progress=False)
     for key in ("stop_reason", "end_time_s", "steps", "runout_m", "max_speed_m_s"):
         assert again.summary[key] == full.summary[key], key

@@ -4,15 +4,20 @@ The case is the built-in run configuration ``cases/configs/popocatepetl.toml``
 (the same one ``geoflow run --case popocatepetl`` runs) on the bundled
 synthetic Huiloac-like gorge: 160,000 m3 including 68,000 m3 of water,
 rho_s 2400, rho_w 1000, basal friction 11 deg, Manning 0.015, no turbulence,
-V_T 15 mm/s, E_m 1e7 Pa. Its comments document every choice the paper leaves
-open (n_min, spacing, stop rule).
+V_T 15 mm/s, E_m 1e7 Pa, read as a saturated skeleton at the paper's mixture
+density (n_max = 0.2857: 36,800 m3 of pore water) plus 31,200 m3 of free water.
+Its comments document every choice the paper leaves open (n_min, spacing, stop
+rule). :func:`fronts` reads each phase's front along the thalweg;
+``python -m landlab_geoflow.cases.popocatepetl --out DIR`` writes the
+separation report (fronts at 25, 500, 1000, 1500 and 1800 s, and the solid and
+water depth maps at 500 and 1500 s).
 
 Examples
 --------
 >>> from landlab_geoflow.cases.popocatepetl import popocatepetl_config
 >>> cfg = popocatepetl_config({"numerics.particle_spacing": "30 m"})
->>> cfg.get("material.basal_friction_angle")
-11.0
+>>> cfg.get("material.basal_friction_angle"), cfg.get("material.max_porosity")
+(11.0, 0.2857)
 """
 
 from __future__ import annotations
