@@ -41,7 +41,7 @@ __all__ = [
 ]
 
 CHECKPOINT = "checkpoint.pkl"
-_FORMAT = 1
+_FORMAT = 2  # 2: the deposition rule keeps a peak per phase
 
 
 class CheckpointError(ValueError):

@@ -146,6 +146,8 @@ def plot_phase_maps(result, times, path, threshold=0.01, labels=None) -> Path:
     maps = {(t, name): result.snapshots.sel(time=t)[name].values.reshape(nr, nc)
             for t in times for name, _, _ in phases}  # fmt: skip
     wet = np.any([m > threshold for m in maps.values()], axis=0)
+    if not wet.any():
+        raise ValueError(f"no node deeper than {threshold} m at the times {list(times)}")
     rows, cols = np.nonzero(wet)
     pad = 20
     r0, r1 = max(rows.min() - pad, 0), min(rows.max() + pad, nr - 1)

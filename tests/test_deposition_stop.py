@@ -1,9 +1,9 @@
 """The deposition stop waits for each phase (driver.CoupledLoop; issue 18, item 4).
 
 A skeleton launched at 5 m/s and stopped by friction within a second, under free water
-that runs on at Manning's speed: the water's kinetic energy is under 1 % of the
-mixture's peak (the solid's launch dominates it) but not of its own, so the run must
-not stop; with the same water locked in the pores everything comes to rest and the run
+that runs on at Manning's speed: the water's kinetic energy is under 0.5 % of the
+mixture's peak (the solid's launch dominates it: 0.32 %) but not of its own (1.1 %), so
+the run must not stop; with the same water locked in the pores everything comes to rest and the run
 stops on deposition.
 """
 
@@ -11,6 +11,8 @@ import numpy as np
 from flow_cases import periodic_layer
 
 from landlab_geoflow.driver import phase_kinetic_energies, run_coupled
+
+FRACTION = 0.005
 
 
 def _launched_skeleton(max_porosity):
@@ -26,7 +28,7 @@ def _launched_skeleton(max_porosity):
 
 
 def _run(flow):
-    return run_coupled(flow, end_time=12.0, kinetic_energy_fraction=0.01, quiet_duration=2.0,
+    return run_coupled(flow, end_time=12.0, kinetic_energy_fraction=FRACTION, quiet_duration=2.0,
                        progress=False)  # fmt: skip
 
 
@@ -38,11 +40,13 @@ def test_the_stop_waits_for_free_water_that_runs_on():
     assert np.all(flow.solid_particles.vx == 0.0)
     e_s, e_w = phase_kinetic_energies(flow)
     assert e_s == 0.0
-    # the water still runs (about 0.5 m/s mean) with a few per cent of its own peak energy
-    # but under the 1 % of the mixture's peak that the rule is given
-    assert float(flow.water_particles.vx.mean()) > 0.4
-    assert e_w < 0.01 * h["kinetic_energy"].max()
-    assert e_w > 0.01 * h["water_kinetic_energy"].max()
+    # the water still runs (about 0.52 m/s mean): over the last 4 s its energy stays above
+    # the fraction of its own peak, and the mixture's stays under the fraction of its peak
+    # (a rule on the sum would have stopped the run)
+    assert float(flow.water_particles.vx.mean()) > 0.45
+    last = h["time"] >= 8.0
+    assert np.all(h["water_kinetic_energy"][last] > FRACTION * h["water_kinetic_energy"].max())
+    assert np.all(h["kinetic_energy"][last] < FRACTION * h["kinetic_energy"].max())
     np.testing.assert_allclose(h["kinetic_energy"],
                                h["solid_kinetic_energy"] + h["water_kinetic_energy"])  # fmt: skip
 

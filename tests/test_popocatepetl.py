@@ -3,7 +3,7 @@
 The release is the paper's 92,000 m3 of solid and 68,000 m3 of water read as a saturated
 skeleton at the mixture density (n_max = 0.2857: 36,800 m3 of pore water) plus 31,200 m3
 of free water (docs/cases.md). Each phase's front is read at 5 % of that phase's own
-release thickness (0.30 m solid, 0.22 m water).
+release thickness (released 0.30 m solid and 0.22 m water: 0.015 and 0.011 m).
 
 The default suite runs reduced versions (40 m particles: the first 25 s, and ten minutes);
 the full runs (20 m particles to 1800 s; the case's default is the paper's 5 m) and the
@@ -18,7 +18,7 @@ from landlab_geoflow.cases.popocatepetl import fronts, popocatepetl_config, sepa
 
 N_MAX = 0.2857
 # Air in the deposit at 1800 s, as a share of its pore volume: the release has none, the
-# deposit 2.3 % (20 m particles, 2026-12-20; docs/cases.md)
+# deposit 2.6 % (20 m particles, 2026-12-20; docs/cases.md)
 AIR_SHARE = 0.05
 RELEASED = {"solid": 92_000.0, "water": 68_000.0}
 
@@ -160,9 +160,10 @@ def test_full_run_deposit_stays_saturated(report):
     result, _ = report
     flow = result.components["flow"]
     st = flow.solid_state
-    pore_volume = float(np.sum(flow.solid_particles.volume * st["n"] / (1.0 - st["n"])))
-    air = float(np.sum(flow.solid_particles.volume * st["n"] / (1.0 - st["n"])
-                       * (1.0 - st["alpha"])))  # fmt: skip
+    n_k = st["skeleton_porosity"]
+    pores = flow.solid_particles.volume * n_k / (1.0 - n_k)
+    pore_volume = float(np.sum(pores))
+    air = float(np.sum(pores * (1.0 - st["alpha"])))
     assert air <= AIR_SHARE * pore_volume
 
 
@@ -181,16 +182,23 @@ def test_deposition_stop_waits_for_the_water(to_deposition):
     assert result.summary["stop_reason"] == "deposition"
     h = result.components["record"].history
     t, e_s, e_w = h["time"], h["solid_kinetic_energy"], h["water_kinetic_energy"]
-    solid_quiet = t[np.argmax(e_s < 0.002 * e_s.max())]
-    assert result.summary["end_time_s"] > solid_quiet + 300.0
-    assert e_w[-1] < 0.002 * e_w.max()
+    peak = int(np.argmax(e_s))
+    below = e_s < 0.002 * e_s[peak]
+    below[:peak] = False
+    # from here on the solid stays under its threshold (measured: from about 540 s)
+    first = int(np.argmax(below))
+    assert below[first] and np.all(below[first:])
+    assert result.summary["end_time_s"] > t[first] + 300.0
+    # while the water ran on above its own: the mixture's sum was under the old rule's bar
+    ran = (t > t[first] + 120.0) & (t < result.summary["end_time_s"] - 300.0)
+    assert np.all(e_w[ran] > 0.002 * e_w.max())
 
 
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
     reason="measured 2026-12-20 at 20 m: the solid front stops at 10.5 km, the free water"
-    " runs to 18.4 km (deepest node over 5 cm) by the stop at 1,319 s, on the synthetic"
+    " runs to 18.4 km (farthest node deeper than 5 cm) by the stop at 1,319 s, on the synthetic"
     " stand-in for the gorge",
 )
 def test_runout_14_km(to_deposition):

@@ -9,7 +9,7 @@ density (n_max = 0.2857: 36,800 m3 of pore water) plus 31,200 m3 of free water.
 Its comments document every choice the paper leaves open (n_min, spacing, stop
 rule). :func:`fronts` reads each phase's front along the thalweg;
 ``python -m landlab_geoflow.cases.popocatepetl --out DIR`` writes the
-separation report (fronts at 25, 500, 1000, 1500 and 1800 s, and the solid and
+separation report (fronts at 0, 25, 500, 1000, 1500 and 1800 s, and the solid and
 water depth maps at 500 and 1500 s).
 
 Examples

@@ -73,7 +73,7 @@ def _resistance(laminar, manning, phi, beta_f, u, vsx, vsy, ux, uy, bx, by):
 def _split(hs, hw, vsx, vsy, vwx, vwy, bx, by, sf, c, km, n_max, n_m, rho_w, g, mu):
     """``(C_s, b_w, k, beta_p, beta_f)`` at one point: :func:`free_water_point`'s
     coefficients and the layers' shares of the relative motion (both 1 where there
-    is no free water: both layers are the water)."""
+    is no free water, and without drag, ``c <= 0``: the layers move as the water)."""
     if hs <= 0.0 or hw <= 0.0 or n_max >= 1.0 or c <= 0.0:
         return c, 0.0, km, 1.0, 1.0
     hc = n_max * hs / (1.0 - n_max)
