@@ -336,7 +336,9 @@ def test_ctrl_c_keeps_finished_runs_and_the_same_command_goes_on(tmp_path):
     import time
 
     ens = _folder(tmp_path)
-    ens.write_text(ENSEMBLE.replace("n = 6", "n = 12"))
+    # members of 20 s (about 0.5-1 s of wall each, against 0.15 s at the base's 3 s): the
+    # interrupt must come while members are still to run, also on a loaded machine
+    ens.write_text(ENSEMBLE.replace("n = 6", "n = 12") + '\n[overrides]\nrun.end_time = "20 s"\n')
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "landlab_geoflow.cli", "ensemble", str(ens), "--out", str(out),
            "--workers", "1"]  # fmt: skip
@@ -347,6 +349,7 @@ def test_ctrl_c_keeps_finished_runs_and_the_same_command_goes_on(tmp_path):
         if len(done) >= 2:
             break
         time.sleep(0.2)
+    assert proc.poll() is None, "the ensemble ended before the interrupt: make members longer"
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
