@@ -156,12 +156,11 @@ class Dewatering(Component):
         return dt
 
     def _push(self):
-        f = self._flow
-        hs = np.ascontiguousarray(f.window_view("debris_flow__solid_depth"), dtype=np.float64)
-        hw = np.ascontiguousarray(f.window_view("debris_flow__water_depth"), dtype=np.float64)
-        _, alpha, _, ha = closure(hs.ravel(), hw.ravel(), True, self._n_min, self._s_r)
-        alpha, ha = alpha.reshape(hs.shape), ha.reshape(hs.shape)
+        nodes, at = self._flow.active_nodes, self._grid.at_node
+        hs = np.asarray(at["debris_flow__solid_depth"][nodes], dtype=np.float64)
+        hw = np.asarray(at["debris_flow__water_depth"][nodes], dtype=np.float64)
+        _, alpha, _, ha = closure(hs, hw, True, self._n_min, self._s_r)
         wet = (hs > 0.0) | (hw > 0.0)
-        f.window_view("debris_flow__saturated_fraction")[:] = np.where(wet, alpha, 0.0)
-        f.window_view("debris_flow__air_depth")[:] = np.where(wet, ha, 0.0)
-        f.window_view("debris_flow__free_water_depth")[:] = np.where(hs <= 0.0, hw, 0.0)
+        at["debris_flow__saturated_fraction"][nodes] = np.where(wet, alpha, 0.0)
+        at["debris_flow__air_depth"][nodes] = np.where(wet, ha, 0.0)
+        at["debris_flow__free_water_depth"][nodes] = np.where(hs <= 0.0, hw, 0.0)

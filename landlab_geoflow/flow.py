@@ -690,6 +690,7 @@ class SPHTwoPhaseFlow(Component):
             self._update_stage()
         if self._stale:
             self._refresh_stage()
+        self._output.begin()  # active_nodes: the nodes this step's updates touch
         remaining = dt
         while remaining > 1e-14 * max(dt, 1.0):
             sub = min(self.calc_time_step(), remaining)
@@ -786,6 +787,20 @@ class SPHTwoPhaseFlow(Component):
         """``(row_slice, col_slice)`` of the node block that the last update of the node
         fields covered: every node outside it holds no flow (instantaneous fields 0)."""
         return self._output.active_window
+
+    @property
+    def active_nodes(self):
+        """Flat indices (distinct) of the nodes whose fields this step's updates may have
+        changed (since the start of the last :meth:`run_one_step`, and any update after
+        it): the nodes of the cells that hold a particle, and those of the update
+        before; every other node kept its values."""
+        return self._output.active_nodes
+
+    def node_totals(self, phase: str, q):
+        """Node totals at :attr:`active_nodes` of a per-particle quantity ``q``: as
+        :meth:`window_totals`, shape ``(m,)`` or ``(k, m)``. Every particle lies in a
+        cell of the active nodes."""
+        return self._output.node_totals(phase, q)
 
     def window_totals(self, phase: str, q):
         """Node totals (2-D, over :attr:`active_window`) of a per-particle quantity ``q``.

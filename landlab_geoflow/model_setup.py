@@ -130,10 +130,9 @@ class _PoreRatioMax:
         if self.max_ru is None:
             self.max_ru = np.nan_to_num(np.asarray(grid.at_node[PORE_RATIO], dtype=float))
             return
-        rs, cs = self.flow.active_window  # only the flow's active window can change
-        ru = np.nan_to_num(self.flow.window_view(PORE_RATIO))
-        block = self.max_ru.reshape(grid.shape)[rs, cs]
-        np.maximum(block, ru, out=block)
+        nodes = self.flow.active_nodes  # only the flow's active nodes can change
+        ru = np.nan_to_num(grid.at_node[PORE_RATIO][nodes])
+        self.max_ru[nodes] = np.maximum(self.max_ru[nodes], ru)
 
 
 class _StepHooks:

@@ -455,11 +455,12 @@ class PoreConsolidation(Component):
         sigma = st["g_n"] * st["h_total"] * st["rho_bar"]
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = np.where(sigma > 0.0, total_p / sigma, 0.0)
-        # node means over the flow's active window (every solid particle lies in it),
-        # all totals in one pass over the particles
+        # node means at the flow's active nodes (every solid particle lies in their
+        # cells), all totals in one pass over the particles
         finite = np.isfinite(self._pe)
         w_pe = vol * finite
-        tot = f.window_totals("solid", np.column_stack(
+        nodes, at = f.active_nodes, self._grid.at_node
+        tot = f.node_totals("solid", np.column_stack(
             (vol, vol * basal, vol * ratio, vol * total_p, w_pe,
              w_pe * np.where(finite, self._pe, 0.0))))  # fmt: skip
         den, d_pe = tot[0], tot[4]
@@ -470,12 +471,11 @@ class PoreConsolidation(Component):
             np.divide(tot[c], d, out=out, where=d > 0.0)
             return out
 
-        f.window_view("debris_flow__basal_excess_pore_pressure")[:] = mean(1)
-        f.window_view("debris_flow__pore_pressure_ratio")[:] = mean(2)
-        pb = f.window_view("debris_flow__basal_pore_pressure")
-        pb[has] = mean(3)[has]
+        at["debris_flow__basal_excess_pore_pressure"][nodes] = mean(1)
+        at["debris_flow__pore_pressure_ratio"][nodes] = mean(2)
+        at["debris_flow__basal_pore_pressure"][nodes[has]] = mean(3)[has]
         pe = mean(5, d_pe)
-        f.window_view("debris_flow__peclet_number")[:] = np.where(has & (d_pe <= 0.0), np.inf, pe)
+        at["debris_flow__peclet_number"][nodes] = np.where(has & (d_pe <= 0.0), np.inf, pe)
 
 
 def _number(name, value):

@@ -14,6 +14,73 @@ from numba import njit
 from .terrain import FLAG_OUTSIDE, bilinear_weights
 
 
+@njit(cache=True, inline="always")
+def _corners(px, py, x0, y0, dx, dy, ny, nx, closed):
+    """Flat indices ``j * nx + i`` of the four nodes of a point's cell, their bilinear
+    weights and whether the point can be placed (inside the grid, one open node)."""
+    j, i, w00, w10, w01, w11, flag = bilinear_weights(px, py, x0, y0, dx, dy, ny, nx, closed)
+    ok = flag != FLAG_OUTSIDE and w00 + w10 + w01 + w11 != 0.0
+    i1 = min(i + 1, nx - 1)
+    j1 = min(j + 1, ny - 1)
+    return (j * nx + i, j * nx + i1, j1 * nx + i, j1 * nx + i1), (w00, w10, w01, w11), ok
+
+
+@njit(cache=True)
+def scatter_columns_to_slots(px, py, q, x0, y0, dx, dy, closed, slot, out):
+    """Add each column of ``q`` to the nodes around the particles, node ``n`` at
+    ``out[:, slot[n]]`` (in place; an empty ``slot`` is the identity).
+
+    Parameters
+    ----------
+    px, py : ndarray of float64, shape (n,)
+        Particle positions.
+    q : ndarray of float64, shape (n, k)
+        The extensive quantities to transfer (a volume, or volume times a property).
+    x0, y0, dx, dy : float
+        Grid origin and spacings.
+    closed : ndarray of bool, shape (nrows, ncols)
+    slot : ndarray of int64, shape (nrows * ncols,) or (0,)
+        Column of ``out`` of each flat node index (-1: the node is not held).
+    out : ndarray of float64, shape (k, m)
+        Accumulators (node totals, same units as the columns of q).
+
+    Returns
+    -------
+    int
+        Number of particles that could not be placed (outside the grid, with all
+        four nodes closed, or a node not held); their quantities are not added.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> slot = np.full(9, -1)
+    >>> slot[[3, 4]] = [0, 1]  # only the nodes (1, 0) and (1, 1) are held
+    >>> out = np.zeros((1, 2))
+    >>> lost = scatter_columns_to_slots(np.array([0.5]), np.array([1.0]), np.array([[2.0]]),
+    ...                                 0.0, 0.0, 1.0, 1.0, np.zeros((3, 3), bool), slot, out)
+    >>> lost, out.tolist()
+    (0, [[1.0, 1.0]])
+    """
+    ny, nx = closed.shape
+    nq = q.shape[1]
+    direct = slot.shape[0] == 0
+    lost = 0
+    for k in range(px.shape[0]):
+        nodes, w, ok = _corners(px[k], py[k], x0, y0, dx, dy, ny, nx, closed)
+        if ok and not direct:
+            for c in range(4):
+                ok = ok and (w[c] == 0.0 or slot[nodes[c]] >= 0)
+        if not ok:
+            lost += 1
+            continue
+        for c in range(4):
+            if w[c] != 0.0:
+                col = nodes[c] if direct else slot[nodes[c]]
+                for v in range(nq):
+                    out[v, col] += w[c] * q[k, v]
+    return lost
+
+
 @njit(cache=True)
 def scatter_columns_to_nodes(px, py, q, x0, y0, dx, dy, closed, out):
     """Add each column of ``q`` to the nodes around the particles (in place).
@@ -30,7 +97,7 @@ def scatter_columns_to_nodes(px, py, q, x0, y0, dx, dy, closed, out):
     x0, y0, dx, dy : float
         Grid origin and spacings.
     closed : ndarray of bool, shape (nrows, ncols)
-    out : ndarray of float64, shape (k, nrows, ncols)
+    out : ndarray of float64, shape (k, nrows, ncols), C-contiguous
         Accumulators (node totals, same units as the columns of q).
 
     Returns
@@ -50,25 +117,80 @@ def scatter_columns_to_nodes(px, py, q, x0, y0, dx, dy, closed, out):
     (0, [1.0, 1.0], 6.0)
     """
     ny, nx = closed.shape
-    nq = q.shape[1]
+    flat = out.reshape((out.shape[0], ny * nx))
+    return scatter_columns_to_slots(px, py, q, x0, y0, dx, dy, closed,
+                                    np.zeros(0, dtype=np.int64), flat)  # fmt: skip
+
+
+@njit(cache=True)
+def gather_to_nodes(px, py, q, split, x0, y0, dx, dy, closed, prev, slot):
+    """Node totals of two particle sets in one pass, at the nodes they reach.
+
+    Particles ``[0, split)`` add the columns of ``q`` to the rows ``[0, k)`` of the
+    totals, the others to the rows ``[k, 2k)`` (``q`` of shape (n, k)), with the
+    weights of :func:`scatter_columns_to_nodes`. The nodes are those that receive a
+    share (in the order the particles reach them), then the nodes of ``prev`` not
+    among them (totals zero).
+
+    Returns
+    -------
+    nodes : ndarray of int64, shape (m,)
+        Flat node indices, distinct.
+    n_now : int
+        How many of them (the first) receive a share.
+    totals : ndarray of float64, shape (2k, m)
+    lost : int
+        Particles that could not be placed.
+
+    ``slot`` (int64, one per node, all -1) is scratch, left all -1.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> q = np.array([[2.0], [4.0]])  # a solid and a water particle
+    >>> nodes, n_now, tot, lost = gather_to_nodes(
+    ...     np.array([0.5, 1.0]), np.array([1.0, 1.0]), q, 1, 0.0, 0.0, 1.0, 1.0,
+    ...     np.zeros((3, 3), bool), np.array([0, 4]), np.full(9, -1))
+    >>> nodes.tolist(), n_now, tot.tolist(), lost
+    ([3, 4, 0], 2, [[1.0, 1.0, 0.0], [0.0, 4.0, 0.0]], 0)
+    """
+    ny, nx = closed.shape
+    n, nq = q.shape
+    cap = min(4 * n + prev.shape[0], ny * nx)
+    nodes = np.empty(cap, dtype=np.int64)
+    tot = np.empty((2 * nq, cap))
+    m = 0
     lost = 0
-    for k in range(px.shape[0]):
-        j, i, w00, w10, w01, w11, flag = bilinear_weights(
-            px[k], py[k], x0, y0, dx, dy, ny, nx, closed
-        )
-        s = w00 + w10 + w01 + w11
-        if flag == FLAG_OUTSIDE or s == 0.0:
+    for k in range(n):
+        corners, w, ok = _corners(px[k], py[k], x0, y0, dx, dy, ny, nx, closed)
+        if not ok:
             lost += 1
             continue
-        i1 = min(i + 1, nx - 1)
-        j1 = min(j + 1, ny - 1)
-        for c in range(nq):
-            qk = q[k, c]
-            out[c, j, i] += w00 * qk
-            out[c, j, i1] += w10 * qk
-            out[c, j1, i] += w01 * qk
-            out[c, j1, i1] += w11 * qk
-    return lost
+        row = 0 if k < split else nq
+        for c in range(4):
+            if w[c] == 0.0:
+                continue
+            s = slot[corners[c]]
+            if s < 0:
+                s = m
+                slot[corners[c]] = m
+                nodes[m] = corners[c]
+                for v in range(2 * nq):
+                    tot[v, m] = 0.0
+                m += 1
+            for v in range(nq):
+                tot[row + v, s] += w[c] * q[k, v]
+    n_now = m
+    for r in range(prev.shape[0]):
+        if slot[prev[r]] < 0:
+            slot[prev[r]] = m
+            nodes[m] = prev[r]
+            for v in range(2 * nq):
+                tot[v, m] = 0.0
+            m += 1
+    for r in range(m):
+        slot[nodes[r]] = -1
+    return nodes[:m].copy(), n_now, tot[:, :m].copy(), lost
 
 
 @njit(cache=True)

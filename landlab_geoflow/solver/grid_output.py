@@ -9,10 +9,14 @@ Per phase, one cloud-in-cell pass gives the node totals of volume ``V``, momentu
     p_b = (V_s p_s) / V_s ...,  p = rho_w g_n alpha h (+ excess basal pore pressure)
     impact pressure = rho_bar |v|^2
 
-over the *active window*: the node block around the particles' bounding box (with
-a margin of ``_WINDOW_MARGIN`` nodes) united with the previous one, so nodes the
-flow has left are reset; nodes outside it hold no flow. Running maxima and the
-arrival time (first time ``h >= arrival_depth``) are updated over the same window.
+over the *active nodes*: the nodes of the cells that hold a particle, united with
+those of the previous update, so nodes the flow has left are reset; every other node
+holds no flow. Running maxima and the arrival time (first time ``h >= arrival_depth``)
+are updated at the same nodes. The cost is that of the particles, not of the area they
+span. :attr:`GridOutput.active_nodes` are the nodes of every update since
+:meth:`GridOutput.begin` (the flow's step); the *active window* is the node block
+around the particles' bounding box (with a margin of ``_WINDOW_MARGIN`` nodes) united
+with the previous one.
 
 Examples
 --------
@@ -28,6 +32,9 @@ Examples
 >>> rows, cols = flow.active_window  # the nodes around the spreading block, 3 more
 >>> (rows.start, rows.stop, cols.start, cols.stop)
 (5, 16, 5, 16)
+>>> nodes = flow.active_nodes  # the corners of the cells with a particle, now and before
+>>> nodes.size, float(flow.node_totals("solid", 1.0).sum())
+(25, 9.0)
 >>> float(flow.window_totals("solid", 1.0).sum())
 9.0
 """
@@ -41,7 +48,11 @@ import numpy as np
 from ..grid_transfer import TransferError
 from ..kernels.closure import closure, densities
 from ..kernels.sph_sums import point_interpolate
-from ..kernels.transfer import scatter_columns_to_nodes
+from ..kernels.transfer import (
+    gather_to_nodes,
+    scatter_columns_to_nodes,
+    scatter_columns_to_slots,
+)
 
 __all__ = ["OUTPUT_FIELDS", "GridOutput", "sample_points"]
 
@@ -103,6 +114,10 @@ class GridOutput:
         self.state = state
         self._box = None
         self._win = (0, 0, 0, 0)
+        self._fp = None  # nodes of the cells with a particle at the last update
+        self._since = None  # nodes of the updates since begin()
+        self._fresh = True
+        self._slot = None  # scratch: node -> column of the totals (-1: none)
 
     def _bbox(self):
         """Node-index box (r0, r1, c0, c1) around all particles, with a margin."""
@@ -127,6 +142,90 @@ class GridOutput:
             r0, r1 = 0, nr
         return r0, r1, c0, c1
 
+    def begin(self):
+        """Start a step: :attr:`active_nodes` gather the updates from here on."""
+        self._fresh = True
+
+    @property
+    def active_nodes(self):
+        """Flat indices (distinct) of the nodes whose fields the updates since
+        :meth:`begin` may have changed; every other node kept its values."""
+        since = getattr(self, "_since", None)
+        return np.zeros(0, dtype=np.int64) if since is None else since
+
+    def _positions(self, p):
+        """Positions of particle set ``p`` for the node transfer: particles in the outer
+        half cells (inside the domain, beyond the node span) and across a periodic seam
+        go to the edge nodes, so totals stay exact."""
+        g, dom = self.grid, self.domain
+        nr, nc = g.shape
+        x = np.clip(p.x, dom.x0, dom.x0 + (nc - 1) * g.dx)
+        y = np.clip(p.y, dom.y0, dom.y0 + (nr - 1) * g.dy)
+        return np.ascontiguousarray(x), np.ascontiguousarray(y)
+
+    def _gather(self, cols, initial):
+        """Nodes and totals of this update: the per-particle columns ``cols`` (solid,
+        water) at the nodes they reach, and at the last update's (totals zero); every
+        node with ``initial``. Returns ``(nodes, totals)``, totals ``(2k, m)``."""
+        g, dom, st = self.grid, self.domain, self.state
+        n_nodes = g.number_of_nodes
+        slot = self._scratch()
+        prev = getattr(self, "_fp", None)
+        if prev is None:  # nodes that may hold flow: the last window (none: none)
+            rs, cs = self.active_window
+            prev = np.arange(n_nodes).reshape(g.shape)[rs, cs].ravel()
+        if initial:
+            prev = np.arange(n_nodes)
+        pos = [self._positions(p) for p in (st.s, st.w)]
+        x = np.concatenate([pos[0][0], pos[1][0]])
+        y = np.concatenate([pos[0][1], pos[1][1]])
+        q = np.ascontiguousarray(np.concatenate(cols))
+        nodes, n_now, tot, lost = gather_to_nodes(x, y, q, st.s.size, dom.x0, dom.y0, g.dx,
+                                                  g.dy, dom.closed, prev, slot)  # fmt: skip
+        if lost:
+            raise TransferError(f"{lost} particle(s) lie outside the grid or among closed nodes")
+        self._fp = nodes[:n_now]
+        fresh = getattr(self, "_fresh", True) or getattr(self, "_since", None) is None
+        self._since = nodes if fresh else np.union1d(self._since, nodes)
+        self._fresh = False
+        return nodes, tot
+
+    def _scratch(self):
+        """The node -> column map of the totals (allocated once; all -1 between uses)."""
+        if getattr(self, "_slot", None) is None:
+            self._slot = np.full(self.grid.number_of_nodes, -1, dtype=np.int64)
+        return self._slot
+
+    def node_totals(self, phase: str, q):
+        """Node totals at :attr:`active_nodes` of a per-particle quantity ``q`` (``(n,)``
+        or scalar: shape ``(m,)``; ``(n, k)``: shape ``(k, m)``), as in
+        :meth:`window_totals`."""
+        return self._totals(phase, q, self.active_nodes)
+
+    def _totals(self, phase, q, nodes):
+        dom, g = self.domain, self.grid
+        p = self.state.s if phase == "solid" else self.state.w
+        q = np.asarray(q, dtype=np.float64)
+        k = q.shape[1] if q.ndim == 2 else 1
+        out = np.zeros((k, nodes.size))
+        if p.size and nodes.size:
+            slot = self._scratch()
+            slot[nodes] = np.arange(nodes.size)
+            x, y = self._positions(p)
+            qc = np.ascontiguousarray(np.broadcast_to(q.reshape(-1, k) if q.ndim else q,
+                                                      (p.size, k)))  # fmt: skip
+            try:
+                lost = scatter_columns_to_slots(x, y, qc, dom.x0, dom.y0, g.dx, g.dy,
+                                                dom.closed, slot, out)  # fmt: skip
+            finally:
+                slot[nodes] = -1
+            if lost:
+                raise TransferError(
+                    f"{lost} particle(s) lie outside the grid, among closed nodes or off "
+                    "the active nodes"
+                )
+        return out if q.ndim == 2 else out[0]
+
     @property
     def active_window(self):
         """``(row_slice, col_slice)`` of the node block the last update covered."""
@@ -144,15 +243,11 @@ class GridOutput:
         out = np.zeros((k, rs.stop - rs.start, cs.stop - cs.start))
         if p.size and out.size:
             g = self.grid
-            nr, nc = g.shape
-            # particles in the outer half cells (inside the domain, beyond the node span)
-            # and across a periodic seam go to the edge nodes: totals stay exact
-            x = np.clip(p.x, dom.x0, dom.x0 + (nc - 1) * g.dx)
-            y = np.clip(p.y, dom.y0, dom.y0 + (nr - 1) * g.dy)
+            x, y = self._positions(p)
             qc = np.ascontiguousarray(np.broadcast_to(q.reshape(-1, k) if q.ndim else q,
                                                       (p.size, k)))  # fmt: skip
             lost = scatter_columns_to_nodes(
-                np.ascontiguousarray(x), np.ascontiguousarray(y), qc,
+                x, y, qc,
                 dom.x0 + cs.start * g.dx, dom.y0 + rs.start * g.dy, g.dx, g.dy,
                 np.ascontiguousarray(dom.closed[rs, cs]), out,
             )  # fmt: skip
@@ -187,7 +282,7 @@ class GridOutput:
         area = g.dx * g.dy
         mode = st.closure
         # per phase, in one pass: volume, momentum (x, y) and basal pore pressure totals
-        tot = {}
+        cols = []
         for key, p in (("s", st.s), ("w", st.w)):
             p_part = 0.0
             if p.size:
@@ -196,38 +291,40 @@ class GridOutput:
                 if key == "s":
                     p_part = p_part + st.dp_b
             v = p.volume
-            cols = np.column_stack((v, v * p.vx, v * p.vy, v * p_part)) if p.size else None
-            cols = np.zeros((0, 4)) if cols is None else cols
-            tot[key] = self.window_totals("solid" if key == "s" else "water", cols)
+            cols.append(np.column_stack((v, v * p.vx, v * p.vy, v * p_part)) if p.size
+                        else np.zeros((0, 4)))  # fmt: skip
+        nodes, both = self._gather(cols, initial)
+        tot = {"s": both[:4], "w": both[4:]}
         vs, vw = tot["s"][0], tot["w"][0]
         hs, hw = vs / area, vw / area
-        n, alpha, h, _ = closure(hs.ravel(), hw.ravel(), mode.two_layer, mode.min_porosity,
+        n, alpha, h, _ = closure(hs, hw, mode.two_layer, mode.min_porosity,
                                  mode.upper_layer_saturation)  # fmt: skip
-        n, alpha, h = n.reshape(hs.shape), alpha.reshape(hs.shape), h.reshape(hs.shape)
-        view = self.window_view
-        view("debris_flow__solid_depth")[:] = hs
-        view("debris_flow__water_depth")[:] = hw
-        view("debris_flow__depth")[:] = h
-        view("debris_flow__porosity")[:] = np.where(h > 0.0, n, 0.0)
+        at = g.at_node
+        at["debris_flow__solid_depth"][nodes] = hs
+        at["debris_flow__water_depth"][nodes] = hw
+        at["debris_flow__depth"][nodes] = h
+        at["debris_flow__porosity"][nodes] = np.where(h > 0.0, n, 0.0)
         # volume-weighted means of the solid where present, else of the water
         only_w = (vs <= 0) & (vw > 0)
         ux, uy, pb = np.zeros(hs.shape), np.zeros(hs.shape), np.zeros(hs.shape)
         for out, c in ((ux, 1), (uy, 2), (pb, 3)):
             np.divide(tot["s"][c], vs, out=out, where=vs > 0)
             out[only_w] = tot["w"][c][only_w] / vw[only_w]
-        view("debris_flow__x_velocity")[:] = ux
-        view("debris_flow__y_velocity")[:] = uy
+        at["debris_flow__x_velocity"][nodes] = ux
+        at["debris_flow__y_velocity"][nodes] = uy
         speed = np.sqrt(ux * ux + uy * uy)
-        view("debris_flow__speed")[:] = speed
-        view("debris_flow__basal_pore_pressure")[:] = pb
+        at["debris_flow__speed"][nodes] = speed
+        at["debris_flow__basal_pore_pressure"][nodes] = pb
         _, _, rhob, _ = densities(n, alpha, prm.solid_density, prm.water_density,
                                   mode.upper_layer_saturation)  # fmt: skip
         rhob = np.where(hs > 0, rhob, prm.water_density)
         for name, val in (("debris_flow__maximum_depth", h),
                           ("debris_flow__maximum_speed", speed),
                           ("debris_flow__maximum_impact_pressure", rhob * speed**2)):  # fmt: skip
-            v = view(name)
-            np.maximum(v, val, out=v)
-        arr = view("debris_flow__arrival_time")
-        new = np.isnan(arr) & (h >= prm.arrival_depth)
-        arr[new] = 0.0 if initial else time
+            v = at[name]
+            v[nodes] = np.maximum(v[nodes], val)
+        arr = at["debris_flow__arrival_time"]
+        a = arr[nodes]
+        new = np.isnan(a) & (h >= prm.arrival_depth)
+        a[new] = 0.0 if initial else time
+        arr[nodes] = a
