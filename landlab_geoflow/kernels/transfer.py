@@ -86,25 +86,9 @@ def scatter_columns_to_nodes(px, py, q, x0, y0, dx, dy, closed, out):
     """Add each column of ``q`` to the nodes around the particles (in place).
 
     One pass for several quantities: the bilinear weights of a particle are
-    computed once for all columns.
-
-    Parameters
-    ----------
-    px, py : ndarray of float64, shape (n,)
-        Particle positions.
-    q : ndarray of float64, shape (n, k)
-        The extensive quantities to transfer (a volume, or volume times a property).
-    x0, y0, dx, dy : float
-        Grid origin and spacings.
-    closed : ndarray of bool, shape (nrows, ncols)
-    out : ndarray of float64, shape (k, nrows, ncols), C-contiguous
-        Accumulators (node totals, same units as the columns of q).
-
-    Returns
-    -------
-    int
-        Number of particles that could not be placed (outside the grid, or with
-        all four nodes closed); their quantities are not added.
+    computed once for all columns. Parameters and return value as
+    :func:`scatter_columns_to_slots` with every node held, ``out`` of shape
+    ``(k, nrows, ncols)`` (C-contiguous).
 
     Examples
     --------
