@@ -106,6 +106,16 @@ def scatter_columns_to_nodes(px, py, q, x0, y0, dx, dy, closed, out):
                                     np.zeros(0, dtype=np.int64), flat)  # fmt: skip
 
 
+@njit(cache=True, inline="always")
+def _new_slot(node, m, slot, nodes, tot):
+    """Give ``node`` the next slot ``m`` (totals zero); returns the slot after it."""
+    slot[node] = m
+    nodes[m] = node
+    for v in range(tot.shape[0]):
+        tot[v, m] = 0.0
+    return m + 1
+
+
 @njit(cache=True)
 def gather_to_nodes(px, py, q, split, x0, y0, dx, dy, closed, prev, slot):
     """Node totals of two particle sets in one pass, at the nodes they reach.
@@ -157,21 +167,13 @@ def gather_to_nodes(px, py, q, split, x0, y0, dx, dy, closed, prev, slot):
             s = slot[corners[c]]
             if s < 0:
                 s = m
-                slot[corners[c]] = m
-                nodes[m] = corners[c]
-                for v in range(2 * nq):
-                    tot[v, m] = 0.0
-                m += 1
+                m = _new_slot(corners[c], m, slot, nodes, tot)
             for v in range(nq):
                 tot[row + v, s] += w[c] * q[k, v]
     n_now = m
     for r in range(prev.shape[0]):
         if slot[prev[r]] < 0:
-            slot[prev[r]] = m
-            nodes[m] = prev[r]
-            for v in range(2 * nq):
-                tot[v, m] = 0.0
-            m += 1
+            m = _new_slot(prev[r], m, slot, nodes, tot)
     for r in range(m):
         slot[nodes[r]] = -1
     return nodes[:m].copy(), n_now, tot[:, :m].copy(), lost
