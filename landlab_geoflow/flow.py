@@ -691,14 +691,17 @@ class SPHTwoPhaseFlow(Component):
         if self._stale:
             self._refresh_stage()
         self._output.begin()  # active_nodes: the nodes this step's updates touch
-        remaining = dt
-        while remaining > 1e-14 * max(dt, 1.0):
-            sub = min(self.calc_time_step(), remaining)
-            if self._state.s.size + self._state.w.size > 0:
-                self._step(sub)
-            self._time += sub
-            remaining -= sub
-            self._push_to_grid()
+        try:
+            remaining = dt
+            while remaining > 1e-14 * max(dt, 1.0):
+                sub = min(self.calc_time_step(), remaining)
+                if self._state.s.size + self._state.w.size > 0:
+                    self._step(sub)
+                self._time += sub
+                remaining -= sub
+                self._push_to_grid()
+        finally:
+            self._output.end()
         return dt
 
     _SORT_EVERY = 50  # steps between spatial re-orderings of the particle arrays
@@ -790,10 +793,12 @@ class SPHTwoPhaseFlow(Component):
 
     @property
     def active_nodes(self):
-        """Flat indices (distinct) of the nodes whose fields this step's updates may have
-        changed (since the start of the last :meth:`run_one_step`, and any update after
-        it): the nodes of the cells that hold a particle, and those of the update
-        before; every other node kept its values."""
+        """Flat indices (distinct, read-only) of the nodes whose fields may have changed
+        in the last :meth:`run_one_step`, in the updates after it (``remove_water``,
+        ``add_material``, ...) and in those between the step before and it: the nodes of
+        the cells that hold a particle, and those of the update before. Every other node
+        kept its values; components that write node fields from the flow's read them
+        after every step."""
         return self._output.active_nodes
 
     def node_totals(self, phase: str, q):

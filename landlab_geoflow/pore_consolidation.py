@@ -441,9 +441,9 @@ class PoreConsolidation(Component):
         at = self._grid.at_node
         names = ("debris_flow__basal_excess_pore_pressure", "debris_flow__pore_pressure_ratio",
                  "debris_flow__peclet_number")  # fmt: skip
-        if self._ids.size == 0:
+        if self._ids.size == 0:  # no solid: nothing where the flow's last updates were
             for name in names:
-                at[name].fill(0.0)
+                at[name][f.active_nodes] = 0.0
             return
         basal = self._p[:, 0].copy()
         # the flow integrates the mean over its height h; the column spans h_k

@@ -1,13 +1,15 @@
-"""The flow's node fields at the active nodes (docs/flow.md, Node outputs): equal to a transfer
-over the whole grid after every step, nodes the flow has left reset, running maxima and the
-arrival time those of the whole-grid fields, and the process components' fields the closure of
-the node depths everywhere, also when one call sub-steps several times."""
+"""The flow's node fields at the active nodes (docs/flow.md, Node outputs): depths equal to a
+transfer over the whole grid after every step and the maximum depth their running maximum,
+nodes the flow has left reset (their maxima and arrival times kept), and the process
+components' fields the closure of the node depths everywhere: also when one call sub-steps
+several times, and where a drainage screen empties nodes between steps."""
 
 import numpy as np
 from landlab import RasterModelGrid
 
 from landlab_geoflow import (
     Dewatering,
+    DrainageScreen,
     PoreConsolidation,
     SPHTwoPhaseFlow,
     particle_depth_at_nodes,
@@ -91,3 +93,29 @@ def test_one_call_of_several_sub_steps_updates_every_node_it_touched():
                                rtol=1e-10, atol=1e-14)  # fmt: skip
     assert np.all(at["debris_flow__pore_pressure_ratio"][hs == 0.0] == 0.0)
     assert np.all(at["debris_flow__pore_pressure_ratio"][hs > 0.0] > 0.0)
+
+
+def test_nodes_a_drainage_screen_empties_between_steps_are_reset_by_the_next_step():
+    """The screen runs after Dewatering and empties nodes with its own update; the next
+    step's active nodes hold them, so Dewatering's free water is gone there too."""
+    grid = RasterModelGrid((20, 30), xy_spacing=1.0)
+    grid.add_zeros("topographic__elevation", at="node")
+    x, y = grid.x_of_node, grid.y_of_node
+    water = (x > 5) & (x < 14) & (y > 5) & (y < 14)
+    grid.add_field("debris_flow__release_water_thickness", 1.0 * water, at="node")
+    grid.add_field("drainage_screen__mask", (x > 9).astype(np.uint8), at="node")
+    flow = SPHTwoPhaseFlow(grid)
+    dew = Dewatering(grid, flow=flow, min_porosity=N_MIN)
+    screen = DrainageScreen(grid, flow=flow, free_water_drain_time=0.0)
+    at = grid.at_node
+    emptied = 0
+    for _ in range(10):
+        flow.run_one_step(flow.calc_time_step())
+        dew.run_one_step(0.0)
+        hw, free = at["debris_flow__water_depth"], at["debris_flow__free_water_depth"]
+        np.testing.assert_array_equal(free, hw)  # no solid: all water is free water
+        before = hw > 0.0
+        screen.run_one_step(flow.calc_time_step())
+        emptied += int(np.count_nonzero(before & (at["debris_flow__water_depth"] == 0.0)))
+    assert emptied > 10  # the screen's own updates emptied nodes
+    assert flow.water_volume < 0.9 * 81.0

@@ -121,10 +121,26 @@ def gather_to_nodes(px, py, q, split, x0, y0, dx, dy, closed, prev, slot):
     """Node totals of two particle sets in one pass, at the nodes they reach.
 
     Particles ``[0, split)`` add the columns of ``q`` to the rows ``[0, k)`` of the
-    totals, the others to the rows ``[k, 2k)`` (``q`` of shape (n, k)), with the
-    weights of :func:`scatter_columns_to_nodes`. The nodes are those that receive a
-    share (in the order the particles reach them), then the nodes of ``prev`` not
-    among them (totals zero).
+    totals, the others to the rows ``[k, 2k)``, with the weights of
+    :func:`scatter_columns_to_nodes`. The nodes are those that receive a share (in
+    the order the particles reach them), then the nodes of ``prev`` not among them
+    (totals zero).
+
+    Parameters
+    ----------
+    px, py : ndarray of float64, shape (n,)
+        Positions of both sets, the first set's first.
+    q : ndarray of float64, shape (n, k)
+        The extensive quantities of each particle.
+    split : int
+        Number of particles of the first set.
+    x0, y0, dx, dy : float
+        Grid origin and spacings.
+    closed : ndarray of bool, shape (nrows, ncols)
+    prev : ndarray of int64
+        Flat indices of nodes to include with zero totals where no particle reaches.
+    slot : ndarray of int64, shape (nrows * ncols,)
+        Scratch, all -1; left all -1.
 
     Returns
     -------
@@ -135,8 +151,6 @@ def gather_to_nodes(px, py, q, split, x0, y0, dx, dy, closed, prev, slot):
     totals : ndarray of float64, shape (2k, m)
     lost : int
         Particles that could not be placed.
-
-    ``slot`` (int64, one per node, all -1) is scratch, left all -1.
 
     Examples
     --------

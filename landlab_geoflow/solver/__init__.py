@@ -10,7 +10,7 @@ module                    owns
 ``stage``                 heights, closure and explicit accelerations at one state
 ``interphase``            drag, Coulomb friction and Manning, integrated exactly
 ``integrator``            velocity Verlet and Runge-Kutta steps
-``grid_output``           node fields from the particles (active window)
+``grid_output``           node fields from the particles (active nodes)
 ``timings``               wall-time accounts of the step's parts
 ========================  ==============================================================
 

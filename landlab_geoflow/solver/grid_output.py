@@ -32,6 +32,9 @@ Examples
 >>> rows, cols = flow.active_window  # the nodes around the spreading block, 3 more
 >>> (rows.start, rows.stop, cols.start, cols.stop)
 (5, 16, 5, 16)
+>>> flow.active_nodes.size  # the first step holds the initial update's nodes: all
+400
+>>> _ = flow.run_one_step(0.1)
 >>> nodes = flow.active_nodes  # the corners of the cells with a particle, now and before
 >>> nodes.size, float(flow.node_totals("solid", 1.0).sum())
 (25, 9.0)
@@ -48,11 +51,7 @@ import numpy as np
 from ..grid_transfer import TransferError
 from ..kernels.closure import closure, densities
 from ..kernels.sph_sums import point_interpolate
-from ..kernels.transfer import (
-    gather_to_nodes,
-    scatter_columns_to_nodes,
-    scatter_columns_to_slots,
-)
+from ..kernels.transfer import gather_to_nodes, scatter_columns_to_slots
 
 __all__ = ["OUTPUT_FIELDS", "GridOutput", "sample_points"]
 
@@ -102,6 +101,13 @@ def sample_points(p, x, y, domain, lists):
     return h, mean[:, 0].copy(), mean[:, 1].copy()
 
 
+def _frozen(a):
+    """``a`` made read-only (None stays None)."""
+    if a is not None:
+        a.flags.writeable = False
+    return a
+
+
 class GridOutput:
     """Writes the flow's node fields from its particles (see the module docstring)."""
 
@@ -115,8 +121,9 @@ class GridOutput:
         self._box = None
         self._win = (0, 0, 0, 0)
         self._fp = None  # nodes of the cells with a particle at the last update
-        self._since = None  # nodes of the updates since begin()
-        self._fresh = True
+        self._since = None  # nodes of the updates since begin(), and of those before it
+        self._after = None  # nodes of the updates since end() (between steps)
+        self._stepping = False
         self._slot = None  # scratch: node -> column of the totals (-1: none)
 
     def _bbox(self):
@@ -143,15 +150,28 @@ class GridOutput:
         return r0, r1, c0, c1
 
     def begin(self):
-        """Start a step: :attr:`active_nodes` gather the updates from here on."""
-        self._fresh = True
+        """Start a step: :attr:`active_nodes` are the nodes of the updates from here on,
+        and of those since :meth:`end` (between steps, such as a drainage screen's)."""
+        self._since = _frozen(getattr(self, "_after", None))
+        self._after = None
+        self._stepping = True
+
+    def end(self):
+        """End a step: updates from here on count for this step and the next."""
+        self._stepping = False
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["_slot"] = None  # scratch, one entry per node: made again when needed
+        return state
 
     @property
     def active_nodes(self):
-        """Flat indices (distinct) of the nodes whose fields the updates since
-        :meth:`begin` may have changed; every other node kept its values."""
+        """Flat indices (distinct, read-only) of the nodes whose fields may have
+        changed since :meth:`begin`, and in the updates between the step before and it;
+        every other node kept its values."""
         since = getattr(self, "_since", None)
-        return np.zeros(0, dtype=np.int64) if since is None else since
+        return _frozen(np.zeros(0, dtype=np.int64)) if since is None else since
 
     def _positions(self, p):
         """Positions of particle set ``p`` for the node transfer: particles in the outer
@@ -184,10 +204,13 @@ class GridOutput:
                                                   g.dy, dom.closed, prev, slot)  # fmt: skip
         if lost:
             raise TransferError(f"{lost} particle(s) lie outside the grid or among closed nodes")
+        nodes = _frozen(nodes)
         self._fp = nodes[:n_now]
-        fresh = getattr(self, "_fresh", True) or getattr(self, "_since", None) is None
-        self._since = nodes if fresh else np.union1d(self._since, nodes)
-        self._fresh = False
+        since = getattr(self, "_since", None)
+        self._since = nodes if since is None else _frozen(np.union1d(since, nodes))
+        if not getattr(self, "_stepping", False):
+            after = getattr(self, "_after", None)
+            self._after = nodes if after is None else _frozen(np.union1d(after, nodes))
         return nodes, tot
 
     def _scratch(self):
@@ -209,11 +232,11 @@ class GridOutput:
         k = q.shape[1] if q.ndim == 2 else 1
         out = np.zeros((k, nodes.size))
         if p.size and nodes.size:
-            slot = self._scratch()
-            slot[nodes] = np.arange(nodes.size)
             x, y = self._positions(p)
             qc = np.ascontiguousarray(np.broadcast_to(q.reshape(-1, k) if q.ndim else q,
                                                       (p.size, k)))  # fmt: skip
+            slot = self._scratch()
+            slot[nodes] = np.arange(nodes.size)
             try:
                 lost = scatter_columns_to_slots(x, y, qc, dom.x0, dom.y0, g.dx, g.dy,
                                                 dom.closed, slot, out)  # fmt: skip
@@ -222,7 +245,7 @@ class GridOutput:
             if lost:
                 raise TransferError(
                     f"{lost} particle(s) lie outside the grid, among closed nodes or off "
-                    "the active nodes"
+                    "the nodes asked for"
                 )
         return out if q.ndim == 2 else out[0]
 
@@ -235,27 +258,11 @@ class GridOutput:
     def window_totals(self, phase: str, q):
         """Node totals (2-D, over :attr:`active_window`) of a per-particle quantity ``q``
         (``(n,)`` or scalar: one 2-D array; ``(n, k)``: shape ``(k, rows, cols)``)."""
-        dom = self.domain
-        p = self.state.s if phase == "solid" else self.state.w
         rs, cs = self.active_window
-        q = np.asarray(q, dtype=np.float64)
-        k = q.shape[1] if q.ndim == 2 else 1
-        out = np.zeros((k, rs.stop - rs.start, cs.stop - cs.start))
-        if p.size and out.size:
-            g = self.grid
-            x, y = self._positions(p)
-            qc = np.ascontiguousarray(np.broadcast_to(q.reshape(-1, k) if q.ndim else q,
-                                                      (p.size, k)))  # fmt: skip
-            lost = scatter_columns_to_nodes(
-                x, y, qc,
-                dom.x0 + cs.start * g.dx, dom.y0 + rs.start * g.dy, g.dx, g.dy,
-                np.ascontiguousarray(dom.closed[rs, cs]), out,
-            )  # fmt: skip
-            if lost:
-                raise TransferError(
-                    f"{lost} particle(s) lie outside the grid or among closed nodes"
-                )
-        return out if q.ndim == 2 else out[0]
+        shape = (rs.stop - rs.start, cs.stop - cs.start)
+        nodes = np.arange(self.grid.number_of_nodes).reshape(self.grid.shape)[rs, cs].ravel()
+        out = self._totals(phase, q, nodes)
+        return out.reshape(out.shape[:-1] + shape)
 
     def window_view(self, name: str):
         """Writable 2-D view of node field ``name`` over :attr:`active_window`."""
