@@ -108,6 +108,7 @@ def test_nodes_a_drainage_screen_empties_between_steps_are_reset_by_the_next_ste
     dew = Dewatering(grid, flow=flow, min_porosity=N_MIN)
     screen = DrainageScreen(grid, flow=flow, free_water_drain_time=0.0)
     at = grid.at_node
+    v0 = flow.water_volume
     emptied = 0
     for _ in range(10):
         flow.run_one_step(flow.calc_time_step())
@@ -117,5 +118,10 @@ def test_nodes_a_drainage_screen_empties_between_steps_are_reset_by_the_next_ste
         before = hw > 0.0
         screen.run_one_step(flow.calc_time_step())
         emptied += int(np.count_nonzero(before & (at["debris_flow__water_depth"] == 0.0)))
+    flow.run_one_step(flow.calc_time_step())  # the last emptying, read by the next step
+    dew.run_one_step(0.0)
+    np.testing.assert_array_equal(
+        at["debris_flow__free_water_depth"], at["debris_flow__water_depth"]
+    )
     assert emptied > 10  # the screen's own updates emptied nodes
-    assert flow.water_volume < 0.9 * 81.0
+    assert flow.water_volume < 0.9 * v0

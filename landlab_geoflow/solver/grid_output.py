@@ -14,7 +14,8 @@ those of the previous update, so nodes the flow has left are reset; every other 
 holds no flow. Running maxima and the arrival time (first time ``h >= arrival_depth``)
 are updated at the same nodes. The cost is that of the particles, not of the area they
 span. :attr:`GridOutput.active_nodes` are the nodes of every update since
-:meth:`GridOutput.begin` (the flow's step); the *active window* is the node block
+:meth:`GridOutput.begin` (the flow's step) and of those between :meth:`GridOutput.end` of the
+step before and it; the *active window* is the node block
 around the particles' bounding box (with a margin of ``_WINDOW_MARGIN`` nodes) united
 with the previous one.
 
@@ -152,7 +153,8 @@ class GridOutput:
     def begin(self):
         """Start a step: :attr:`active_nodes` are the nodes of the updates from here on,
         and of those since :meth:`end` (between steps, such as a drainage screen's)."""
-        self._since = _frozen(getattr(self, "_after", None))
+        after = self.__dict__.get("_after", getattr(self, "_since", None))  # (older pickles)
+        self._since = _frozen(after)
         self._after = None
         self._stepping = True
 
@@ -192,8 +194,7 @@ class GridOutput:
         slot = self._scratch()
         prev = getattr(self, "_fp", None)
         if prev is None:  # nodes that may hold flow: the last window (none: none)
-            rs, cs = self.active_window
-            prev = np.arange(n_nodes).reshape(g.shape)[rs, cs].ravel()
+            prev = self._window_nodes()
         if initial:
             prev = np.arange(n_nodes)
         pos = [self._positions(p) for p in (st.s, st.w)]
@@ -207,7 +208,10 @@ class GridOutput:
         nodes = _frozen(nodes)
         self._fp = nodes[:n_now]
         since = getattr(self, "_since", None)
-        self._since = nodes if since is None else _frozen(np.union1d(since, nodes))
+        if since is None:
+            self._since = nodes
+        elif since.size < n_nodes:  # (all nodes: the first step after the initial update)
+            self._since = _frozen(np.union1d(since, nodes))
         if not getattr(self, "_stepping", False):
             after = getattr(self, "_after", None)
             self._after = nodes if after is None else _frozen(np.union1d(after, nodes))
@@ -260,9 +264,14 @@ class GridOutput:
         (``(n,)`` or scalar: one 2-D array; ``(n, k)``: shape ``(k, rows, cols)``)."""
         rs, cs = self.active_window
         shape = (rs.stop - rs.start, cs.stop - cs.start)
-        nodes = np.arange(self.grid.number_of_nodes).reshape(self.grid.shape)[rs, cs].ravel()
-        out = self._totals(phase, q, nodes)
+        out = self._totals(phase, q, self._window_nodes())
         return out.reshape(out.shape[:-1] + shape)
+
+    def _window_nodes(self):
+        """Flat indices of the nodes of :attr:`active_window`."""
+        rs, cs = self.active_window
+        nc = self.grid.shape[1]
+        return (np.arange(rs.start, rs.stop)[:, None] * nc + np.arange(cs.start, cs.stop)).ravel()
 
     def window_view(self, name: str):
         """Writable 2-D view of node field ``name`` over :attr:`active_window`."""
