@@ -340,7 +340,11 @@ def test_ctrl_c_keeps_finished_runs_and_the_same_command_goes_on(tmp_path):
     # interrupt must come while members are still to run, also on a loaded machine
     ens.write_text(ENSEMBLE.replace("n = 6", "n = 12") + '\n[overrides]\nrun.end_time = "20 s"\n')
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "landlab_geoflow.cli", "ensemble", str(ens), "--out", str(out),
+    # the command with Python's Ctrl-C handler: a child inherits an ignored SIGINT (the test
+    # run as a background job, e.g. under nohup) and Python then installs none
+    launcher = ("import runpy, signal; signal.signal(signal.SIGINT, signal.default_int_handler); "
+                "runpy.run_module('landlab_geoflow.cli', run_name='__main__')")  # fmt: skip
+    cmd = [sys.executable, "-c", launcher, "ensemble", str(ens), "--out", str(out),
            "--workers", "1"]  # fmt: skip
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     t0 = time.time()
