@@ -60,6 +60,57 @@ def _check(out, l1_max, dam=None):
         assert abs(out["dam"] - dam) <= 0.03 * dam, out
 
 
+def test_ritter_2d_front_with_the_default_covering_law():
+    """Measured 2026-12-21: 5 % front 9.03 m (exact 8.83), 1 % 10.15 (11.30), 10 % 7.30 (6.99),
+    L1 1.60 %, dam-site depth 0.888 m (0.889)."""
+    _check(ritter_strip("covering"), 0.04, dam=4 * H0 / 9)
+
+
+def test_mangeney_2d_front_with_the_default_covering_law():
+    """Measured 2026-12-21: 5 % front 36.90 m (exact 36.42), 1 % 40.00 (42.53), 10 % 32.25
+    (31.84), L1 1.41 %."""
+    _check(mangeney_strip("covering"), 0.06)
+
+
+@pytest.mark.slow
+def test_ritter_2d_fronts_converge_with_the_covering_law(capsys):
+    """Particles at h0 / 8, h0 / 16, h0 / 32 (measured 2026-12-21): L1 2.59, 1.60, 1.00 %;
+    5 % fronts 8.69, 9.03, 8.94 m (exact 8.83); 1 % fronts 9.74, 10.15, 10.55 m (11.30);
+    dam-site depth 0.888, 0.888, 0.887 m (0.889)."""
+    outs = [ritter_strip("covering", dp=dp) for dp in (0.25, 0.125, 0.0625)]
+    _report("Ritter", (0.25, 0.125, 0.0625), outs, capsys)
+    l1 = [o["L1"] for o in outs]
+    assert l1[0] > l1[1] > l1[2], l1
+    err1 = [abs(o[0.01][0] - o[0.01][1]) for o in outs]  # the thinnest front converges
+    assert err1[0] > err1[1] > err1[2], err1
+    for o in outs:
+        _check(o, 0.04, dam=4 * H0 / 9)
+
+
+@pytest.mark.slow
+def test_mangeney_2d_fronts_converge_with_the_covering_law(capsys):
+    """Particles at h0 / 4, h0 / 8, h0 / 16 on strips 32, 20 and 24 m wide (measured
+    2026-12-21): L1 2.28, 1.41, 0.88 %; 5 % fronts 35.25, 36.90, 36.87 m (exact 36.42)."""
+    runs = ((0.5, 32.0), (0.25, 20.0), (0.125, 24.0))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)  # every strip wide enough
+        outs = [mangeney_strip("covering", dp=dp, width=w) for dp, w in runs]
+    _report("Mangeney", [dp for dp, _ in runs], outs, capsys)
+    l1 = [o["L1"] for o in outs]
+    assert l1[0] > l1[1] > l1[2], l1
+    err5 = [abs(o[0.05][0] - o[0.05][1]) for o in outs]
+    assert err5[2] < err5[0], err5
+    for o in outs:
+        _check(o, 0.06)
+
+
+def _report(name, dps, outs, capsys):
+    with capsys.disabled():
+        for dp, o in zip(dps, outs, strict=True):
+            fronts = ", ".join(f"{f:.0%} {o[f][0]:.2f} ({o[f][1]:.2f})" for f in (0.01, 0.05, 0.1))
+            print(f"\n{name} 2-D dp {dp}: {fronts} m; L1 {o['L1']:.4f}; dam {o['dam']:.3f} m")
+
+
 def test_ritter_2d_front_with_the_stretched_law():
     """Measured 2026-12-18: 5 % front 8.69 m (exact 8.83), 1 % 10.91 (11.30), 10 % 6.98 (6.99),
     L1 0.99 %, dam-site depth 0.893 m (0.889)."""
@@ -127,20 +178,31 @@ def test_stoker_exact_solution_is_continuous_where_it_should_be():
     assert h[2] == pytest.approx(hm) and h[3] == pytest.approx(0.2)  # the shock
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="2-D Stoker bore runs ahead: measured 2026-12-20 at h0/16, shock 6.853 m against "
-    "6.587 m (+4.0 %), plateau 0.773 m against 0.792 m, L1 4.9 %; the 1-D bore is within "
-    "0.6 % (docs/flow.md, Fronts)",
-)
-def test_stoker_2d_bore_with_the_default_law():
+def _check_bore(out):
     """The 1-D row's tolerances (docs/flow.md, Results): shock and plateau within 3 %, L1
     at most 5 %."""
-    out = stoker_strip(dp=0.125)
     for key in ("shock", "plateau"):
         computed, exact = out[key]
         assert abs(computed - exact) <= 0.03 * exact, (key, out[key], out["L1"])
     assert out["L1"] <= 0.05, out["L1"]
+
+
+def test_stoker_2d_bore_with_the_default_covering_law():
+    """Measured 2026-12-21 at h0/16: shock 6.533 m (exact 6.587), plateau 0.796 m (0.792),
+    L1 1.33 %, dam-site depth 0.901 m (0.889)."""
+    out = stoker_strip("covering", dp=0.125)
+    _check_bore(out)
+    assert abs(out["dam"] - 4 * H0 / 9) <= 0.03 * 4 * H0 / 9, out["dam"]
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="2-D Stoker bore with the isotropic law runs ahead: measured 2026-12-20 at h0/16, "
+    "shock 6.853 m against 6.587 m (+4.0 %), plateau 0.773 m against 0.792 m, L1 4.9 %; the "
+    "1-D bore is within 0.6 % (docs/flow.md, Fronts)",
+)
+def test_stoker_2d_bore_with_the_isotropic_law():
+    _check_bore(stoker_strip("isotropic", dp=0.125))
 
 
 def test_a_strip_narrower_than_four_smoothing_lengths_is_warned_about():

@@ -19,10 +19,10 @@ line every 5 mm: the farthest point at 1 %, 5 % and 10 % of h0, interpolated
 linearly to the crossing. L1 is ``sum |h - h_exact| / sum h_exact`` over the
 rarefaction (Ritter), the fan (Mangeney) or the fan and the plateau (Stoker).
 
-``python -m landlab_geoflow.cases.fronts --out DIR`` runs Ritter and Mangeney with both
-smoothing-length laws (``"isotropic"``, ``"stretched"``) at particles h0/16 (Ritter)
-and h0/8 (Mangeney), prints the fronts and writes ``fronts.png`` (computed against
-exact profiles, fronts marked) and ``fronts.csv``.
+``python -m landlab_geoflow.cases.fronts --out DIR`` runs Ritter and Mangeney with the
+default smoothing-length law (``"covering"``) and the isotropic one at particles h0/16
+(Ritter) and h0/8 (Mangeney), prints the fronts and writes ``fronts.png`` (computed
+against exact profiles, fronts marked) and ``fronts.csv``.
 
 Examples
 --------
@@ -159,7 +159,7 @@ def ritter_strip(law, dp=0.125, width=12.0, t=1.5):
                     0.5 * width)  # fmt: skip
 
 
-def stoker_strip(law="isotropic", dp=0.125, width=12.0, t=1.5, hr=0.2):
+def stoker_strip(law="covering", dp=0.125, width=12.0, t=1.5, hr=0.2):
     """Stoker on a strip with particles at ``dp`` (m), the bed wet to ``hr`` over
     ``0 < x < 20`` m: ``{"shock": (computed, exact), "plateau": (computed, exact),
     "L1", "dam", "profile"}``."""
@@ -206,7 +206,8 @@ def mangeney_strip(law, dp=0.25, width=20.0, t=4.0):
 
 
 def main(argv=None) -> int:
-    """Run both cases with both laws; write ``fronts.png`` and ``fronts.csv``."""
+    """Run both cases with the covering and the isotropic law; write ``fronts.png`` and
+    ``fronts.csv``."""
     from ..plotting import plot_fronts
 
     ap = argparse.ArgumentParser(prog="python -m landlab_geoflow.cases.fronts",
@@ -216,7 +217,7 @@ def main(argv=None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     runs = {}
     for case, fn in (("Ritter", ritter_strip), ("Mangeney", mangeney_strip)):
-        for law in ("isotropic", "stretched"):
+        for law in ("isotropic", "covering"):
             runs[(case, law)] = r = fn(law)
             fr = ", ".join(f"{f:.0%} {r[f][0]:.2f} ({r[f][1]:.2f})" for f in LEVELS)
             print(f"{case:9s} {law:10s} fronts {fr} m; L1 {r['L1']:.2%}; dam {r['dam']:.3f} m")

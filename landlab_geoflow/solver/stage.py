@@ -38,6 +38,7 @@ import numpy as np
 from ..kernels.basal import voellmy_acceleration
 from ..kernels.boundaries import wall_kernel_fraction
 from ..kernels.closure import closure, densities
+from ..kernels.coverage import coverage_distance
 from ..kernels.forces import momentum_sum, pressure_coefficients, terrain_acceleration
 from ..kernels.free_water import pore_drag_heights
 from ..kernels.sph_sums import cross_height, height_newton, shepard
@@ -161,6 +162,14 @@ class StageEvaluator:
     # 1-D law), so that particles stretched in one direction keep their neighbours
     _STRETCH_ONSET = 1.5
     _STRETCH_EXPONENT = 1.0
+    # the "covering" law (2-D): a particle's smoothing length is at least this many
+    # coverage distances (kernels.coverage), so that its support spans the gap to the
+    # nearest neighbours along its most stretched axis
+    _COVER_KAPPA = 1.0
+    # ... reached gradually: a floor rises by at most this factor per evaluation (below the
+    # pair lists' growth bound, so that a jump of the coverage distance, e.g. a neighbour
+    # crossing from one quadrant to the next, never forces new lists)
+    _COVER_GROWTH = 1.05
 
     def __init__(self, params, domain, state, lists, timings):
         self.params = params
@@ -176,6 +185,34 @@ class StageEvaluator:
         if prm.smoothing_length_law == "stretched" and self.domain.dim == 2:
             return prm.particle_spacing**2, self._STRETCH_ONSET, self._STRETCH_EXPONENT
         return 1.0, 1.0, 0.0
+
+    def _floors(self, lists, xs, kys, ells0, xw, kyw, ellw0):
+        """The covering law's lower bounds of the smoothing lengths (None for the other
+        laws, for 1-D and for an empty phase): ``_COVER_KAPPA`` coverage distances
+        (:func:`~landlab_geoflow.kernels.coverage.coverage_distance`, from the lists'
+        pairs), rising by at most a factor ``_COVER_GROWTH`` per evaluation."""
+        if self.params.smoothing_length_law != "covering" or self.domain.dim != 2:
+            return None, None
+        per = self.domain.kernel_periods
+        out = []
+        with self.timings.tick("summation"):
+            for pairs, x, ky, ell0 in ((lists.ss, xs, kys, ells0), (lists.ww, xw, kyw, ellw0)):
+                if pairs is None:
+                    out.append(None)
+                    continue
+                d = coverage_distance(*pairs, x, ky, per[0], per[1])
+                out.append(np.minimum(self._COVER_KAPPA * d, self._COVER_GROWTH * ell0))
+        return out[0], out[1]
+
+    def _bounds(self, lists, floors):
+        """``(los, his, low, hiw)``: the lists' length bounds, the lower ones raised to
+        the covering law's ``floors`` (never above the upper bounds)."""
+        los, his, low, hiw = lists.los, lists.his, lists.low, lists.hiw
+        if floors[0] is not None:
+            los = np.maximum(los, np.minimum(floors[0], his))
+        if floors[1] is not None:
+            low = np.maximum(low, np.minimum(floors[1], hiw))
+        return los, his, low, hiw
 
     def _heights(self, p, x, y, h_prev, lo, hi, pairs, gamma, aghost):
         dom = self.domain
@@ -235,6 +272,8 @@ class StageEvaluator:
             hs, ells, oms = (hs0, ells0, fixed[0]) if s.size else (e, e, e)
             hw, ellw, omw = (hw0, ellw0, fixed[1]) if w.size else (e, e, e)
         else:
+            floors = self._floors(lists, xs, kys, ells0, xw, kyw, ellw0)
+            los, his, low, hiw = self._bounds(lists, floors)
             for attempt in range(2):
                 hs, ells, oms = (
                     self._heights(s, xs, kys, hs0, los, his, ss, gam_s, ag_s)
@@ -259,7 +298,7 @@ class StageEvaluator:
                          np.where(grow_w, mx, lists.skins[1]))  # fmt: skip
                 lists = nl.build(xs, kys, lists.ell0[0], xw, kyw, lists.ell0[1], vel, hts, skins)
                 ss, ww = lists.ss, lists.ww
-                los, his, low, hiw = lists.los, lists.his, lists.low, lists.hiw
+                los, his, low, hiw = self._bounds(lists, floors)
         if reuse is not None:  # same positions and lengths: the same pairs and cross heights
             ss, ww, sw, ws = (reuse.s.pairs if s.size else None,
                               reuse.w.pairs if w.size else None, reuse.sw, reuse.ws)  # fmt: skip
