@@ -60,13 +60,13 @@ def _check(out, l1_max, dam=None):
         assert abs(out["dam"] - dam) <= 0.03 * dam, out
 
 
-def test_ritter_2d_front_with_the_default_covering_law():
+def test_ritter_2d_front_with_the_covering_law():
     """Measured 2026-12-21: 5 % front 9.03 m (exact 8.83), 1 % 10.15 (11.30), 10 % 7.30 (6.99),
     L1 1.60 %, dam-site depth 0.888 m (0.889)."""
     _check(ritter_strip("covering"), 0.04, dam=4 * H0 / 9)
 
 
-def test_mangeney_2d_front_with_the_default_covering_law():
+def test_mangeney_2d_front_with_the_covering_law():
     """Measured 2026-12-21: 5 % front 36.90 m (exact 36.42), 1 % 40.00 (42.53), 10 % 32.25
     (31.84), L1 1.41 %."""
     _check(mangeney_strip("covering"), 0.06)
@@ -74,8 +74,8 @@ def test_mangeney_2d_front_with_the_default_covering_law():
 
 @pytest.mark.slow
 def test_ritter_2d_fronts_converge_with_the_covering_law(capsys):
-    """Particles at h0 / 8, h0 / 16, h0 / 32 (measured 2026-12-21): L1 2.59, 1.60, 1.00 %;
-    5 % fronts 8.69, 9.03, 8.94 m (exact 8.83); 1 % fronts 9.74, 10.15, 10.55 m (11.30);
+    """Particles at h0 / 8, h0 / 16, h0 / 32 (measured 2026-12-21): L1 2.60, 1.60, 1.00 %;
+    5 % fronts 8.69, 9.03, 8.93 m (exact 8.83); 1 % fronts 9.73, 10.14, 10.55 m (11.30);
     dam-site depth 0.888, 0.888, 0.887 m (0.889)."""
     outs = [ritter_strip("covering", dp=dp) for dp in (0.25, 0.125, 0.0625)]
     _report("Ritter", (0.25, 0.125, 0.0625), outs, capsys)
@@ -187,7 +187,7 @@ def _check_bore(out):
     assert out["L1"] <= 0.05, out["L1"]
 
 
-def test_stoker_2d_bore_with_the_default_covering_law():
+def test_stoker_2d_bore_with_the_covering_law():
     """Measured 2026-12-21 at h0/16: shock 6.533 m (exact 6.587), plateau 0.796 m (0.792),
     L1 1.33 %, dam-site depth 0.901 m (0.889)."""
     out = stoker_strip("covering", dp=0.125)

@@ -31,7 +31,7 @@ def test_v3_similarity_solution_2d():
         assert flow.solid_volume == pytest.approx(v0, rel=1e-13)
 
 
-@pytest.mark.parametrize("law", ["isotropic", "stretched"])
+@pytest.mark.parametrize("law", ["covering", "isotropic", "stretched"])
 def test_similarity_fronts_with_either_law(law):
     """The cap's 5 %-depth fronts (of the initial 4 m) down and across the slope at 10 s, on
     the centre lines, within 1 % of the exact ones (measured 2026-12-18 at particles of 4 / 2 /

@@ -20,9 +20,10 @@ linearly to the crossing. L1 is ``sum |h - h_exact| / sum h_exact`` over the
 rarefaction (Ritter), the fan (Mangeney) or the fan and the plateau (Stoker).
 
 ``python -m landlab_geoflow.cases.fronts --out DIR`` runs Ritter and Mangeney with the
-default smoothing-length law (``"covering"``) and the isotropic one at particles h0/16
-(Ritter) and h0/8 (Mangeney), prints the fronts and writes ``fronts.png`` (computed
-against exact profiles, fronts marked) and ``fronts.csv``.
+three smoothing-length laws (``"isotropic"``, the default, ``"stretched"`` and
+``"covering"``) at particles h0/16 (Ritter) and h0/8 (Mangeney), prints the fronts and
+writes ``fronts.png`` (computed against exact profiles, fronts marked) and ``fronts.csv``;
+``--convergence LAW`` runs Ritter, Mangeney and Stoker with one law at three resolutions.
 
 Examples
 --------
@@ -159,7 +160,7 @@ def ritter_strip(law, dp=0.125, width=12.0, t=1.5):
                     0.5 * width)  # fmt: skip
 
 
-def stoker_strip(law="covering", dp=0.125, width=12.0, t=1.5, hr=0.2):
+def stoker_strip(law="isotropic", dp=0.125, width=12.0, t=1.5, hr=0.2):
     """Stoker on a strip with particles at ``dp`` (m), the bed wet to ``hr`` over
     ``0 < x < 20`` m: ``{"shock": (computed, exact), "plateau": (computed, exact),
     "L1", "dam", "profile"}``."""
@@ -206,18 +207,22 @@ def mangeney_strip(law, dp=0.25, width=20.0, t=4.0):
 
 
 def main(argv=None) -> int:
-    """Run both cases with the covering and the isotropic law; write ``fronts.png`` and
-    ``fronts.csv``."""
+    """Run both cases with the three laws; write ``fronts.png`` and ``fronts.csv``."""
     from ..plotting import plot_fronts
 
     ap = argparse.ArgumentParser(prog="python -m landlab_geoflow.cases.fronts",
                                  description=__doc__.split("\n\n")[0])  # fmt: skip
     ap.add_argument("--out", type=Path, required=True, help="folder for fronts.png/csv")
+    ap.add_argument("--convergence", metavar="LAW", choices=("covering", "isotropic", "stretched"),
+                    help="instead: Ritter, Mangeney and Stoker with LAW at three resolutions "
+                    "each, into convergence_LAW.csv")  # fmt: skip
     args = ap.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
+    if args.convergence:
+        return _convergence(args.convergence, args.out)
     runs = {}
     for case, fn in (("Ritter", ritter_strip), ("Mangeney", mangeney_strip)):
-        for law in ("isotropic", "covering"):
+        for law in ("isotropic", "stretched", "covering"):
             runs[(case, law)] = r = fn(law)
             fr = ", ".join(f"{f:.0%} {r[f][0]:.2f} ({r[f][1]:.2f})" for f in LEVELS)
             print(f"{case:9s} {law:10s} fronts {fr} m; L1 {r['L1']:.2%}; dam {r['dam']:.3f} m")
@@ -231,6 +236,40 @@ def main(argv=None) -> int:
                         round(r["dam"], 4)])  # fmt: skip
     plot_fronts(runs, LEVELS, H0, args.out / "fronts.png")
     print(f"wrote {args.out / 'fronts.png'} and {args.out / 'fronts.csv'}")
+    return 0
+
+
+#: the resolutions of the convergence runs: (particle spacing, strip width) per case
+CONVERGENCE_RUNS = {
+    "Ritter": ((0.25, 12.0), (0.125, 12.0), (0.0625, 12.0)),
+    "Mangeney": ((0.5, 32.0), (0.25, 20.0), (0.125, 24.0)),
+    "Stoker": ((0.25, 12.0), (0.125, 12.0), (0.0625, 12.0)),
+}
+
+
+def _convergence(law, out) -> int:
+    """Each case of :data:`CONVERGENCE_RUNS` with ``law``: fronts (or the shock and the
+    plateau), L1 and the dam-site depth, printed and written to ``convergence_LAW.csv``."""
+    fns = {"Ritter": ritter_strip, "Mangeney": mangeney_strip, "Stoker": stoker_strip}
+    rows = []
+    for case, runs in CONVERGENCE_RUNS.items():
+        for dp, width in runs:
+            r = fns[case](law, dp=dp, width=width)
+            keys = ("shock", "plateau") if case == "Stoker" else LEVELS
+            vals = [(str(k), r[k][0], r[k][1]) for k in keys]
+            cells = [v for k in vals for v in k[1:]] + [""] * (6 - 2 * len(vals))
+            rows.append([case, dp, width, *cells, r["L1"], r["dam"]])
+            got = ", ".join(f"{k} {a:.3f} ({b:.3f})" for k, a, b in vals)
+            print(f"{case:9s} {law} dp {dp}: {got} m; L1 {r['L1']:.2%}; dam {r['dam']:.4f} m",
+                  flush=True)  # fmt: skip
+    path = out / f"convergence_{law}.csv"
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["case", "particle_spacing_m", "width_m", "front1_or_shock_m", "exact1_m",
+                    "front2_or_plateau_m", "exact2_m", "front3_m", "exact3_m", "L1",
+                    "dam_depth_m"])  # fmt: skip
+        w.writerows(rows)
+    print(f"wrote {path}")
     return 0
 
 

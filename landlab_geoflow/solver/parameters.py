@@ -63,7 +63,7 @@ CHOICES = {
     "time_scheme": ("verlet", "rk4", "rk2"),
     "pressure_gravity": ("bed_normal", "vertical"),
     "dimension": (1, 2),
-    "smoothing_length_law": ("covering", "isotropic", "stretched"),
+    "smoothing_length_law": ("isotropic", "stretched", "covering"),
     "partner_coupling": ("nearest", "none"),
 }
 
@@ -172,7 +172,7 @@ class FlowParameters:
     dimension: int = 2
     pressure_gravity: str = "bed_normal"
     wall_correction: bool = True
-    smoothing_length_law: str = "covering"
+    smoothing_length_law: str = "isotropic"
     partner_coupling: str = "nearest"
     max_porosity: float = 1.0
 
