@@ -100,7 +100,7 @@ def _stretched_strip(law):
     """Water 1 m deep at 0.5 m spacing on a strip looped across (y), then every x stretched
     4-fold: columns 2 m apart, rows 0.5 m apart."""
     grid = RasterModelGrid((24, 80), xy_spacing=0.5)
-    grid.set_looped_boundaries(False, True)
+    grid.set_looped_boundaries(True, False)  # (top and bottom, sides): y is looped
     grid.add_zeros("topographic__elevation", at="node")
     grid.add_field("debris_flow__release_water_thickness",
                    np.where(grid.x_of_node < 8.0, 1.0, 0.0), at="node")  # fmt: skip
@@ -113,8 +113,8 @@ def _stretched_strip(law):
 def test_a_stretched_strip_gets_the_coverage_distance_gradually():
     """Covering: the lengths rise to the 2 m coverage distance, by at most 5 % per
     evaluation once past the isotropic law's own growth, and hold it there with the plain
-    kernel sum (grad-h factor 1). Isotropic: the lengths settle at 1.52 m, so a support of
-    3.0 m barely reaches the next column."""
+    kernel sum (grad-h factor 1). Isotropic: the lengths stay below 0.8 of the coverage
+    distance."""
     runs = {}
     for law in ("covering", "isotropic"):
         flow = _stretched_strip(law)
@@ -129,7 +129,7 @@ def test_a_stretched_strip_gets_the_coverage_distance_gradually():
     iso = runs["isotropic"][0]
     assert cov[-1] == pytest.approx(np.full(cov.shape[1], 2.0), rel=1e-12)  # kappa_c d
     assert np.all(om == 1.0)
-    assert iso[-1].max() < 0.8 * 2.0  # the isotropic law's columns do not see each other
+    assert iso[-1].max() < 0.8 * 2.0
     # where the floor sets the length it rises by at most 5 % per evaluation
     floor_set = cov[1:] > iso[1:] * 1.001
     ratios = cov[1:] / cov[:-1]

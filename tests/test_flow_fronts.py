@@ -60,16 +60,20 @@ def _check(out, l1_max, dam=None):
         assert abs(out["dam"] - dam) <= 0.03 * dam, out
 
 
-def test_ritter_2d_front_with_the_covering_law():
-    """Measured 2026-12-21: 5 % front 9.03 m (exact 8.83), 1 % 10.15 (11.30), 10 % 7.30 (6.99),
-    L1 1.60 %, dam-site depth 0.888 m (0.889)."""
-    _check(ritter_strip("covering"), 0.04, dam=4 * H0 / 9)
+@pytest.mark.parametrize("law", ["covering", "stretched"])
+def test_ritter_2d_front_with_a_law_for_fronts(law):
+    """Measured at h0/16: covering (2026-12-21) 5 % front 9.03 m (exact 8.83), 1 % 10.14
+    (11.30), 10 % 7.30 (6.99), L1 1.60 %, dam-site depth 0.888 m (0.889); stretched
+    (2026-12-18) 8.69, 10.91, 6.98 m, L1 0.99 %, 0.893 m."""
+    _check(ritter_strip(law), 0.04, dam=4 * H0 / 9)
 
 
-def test_mangeney_2d_front_with_the_covering_law():
-    """Measured 2026-12-21: 5 % front 36.90 m (exact 36.42), 1 % 40.00 (42.53), 10 % 32.25
-    (31.84), L1 1.41 %."""
-    _check(mangeney_strip("covering"), 0.06)
+@pytest.mark.parametrize("law", ["covering", "stretched"])
+def test_mangeney_2d_front_with_a_law_for_fronts(law):
+    """Measured at h0/8: covering (2026-12-21) 5 % front 36.89 m (exact 36.42), 1 % 40.00
+    (42.53), 10 % 32.25 (31.84), L1 1.41 %; stretched (2026-12-18) 36.14, 41.74, 32.04 m,
+    L1 0.97 %."""
+    _check(mangeney_strip(law), 0.06)
 
 
 @pytest.mark.slow
@@ -88,13 +92,16 @@ def test_ritter_2d_fronts_converge_with_the_covering_law(capsys):
 
 
 @pytest.mark.slow
-def test_mangeney_2d_fronts_converge_with_the_covering_law(capsys):
-    """Particles at h0 / 4, h0 / 8, h0 / 16 on strips 32, 20 and 24 m wide (measured
-    2026-12-21): L1 2.28, 1.41, 0.88 %; 5 % fronts 35.25, 36.90, 36.87 m (exact 36.42)."""
+@pytest.mark.parametrize("law", ["covering", "stretched"])
+def test_mangeney_2d_fronts_converge_with_a_law_for_fronts(law, capsys):
+    """Particles at h0 / 4, h0 / 8, h0 / 16 on strips 32, 20 and 24 m wide (more than four of
+    the tips' largest smoothing lengths, up to 5 m); covering, measured 2026-12-21: L1 2.28,
+    1.41, 0.88 %, 5 % fronts 35.25, 36.89, 36.87 m (exact 36.42); stretched: docs/flow.md,
+    Fronts."""
     runs = ((0.5, 32.0), (0.25, 20.0), (0.125, 24.0))
     with warnings.catch_warnings():
         warnings.simplefilter("error", RuntimeWarning)  # every strip wide enough
-        outs = [mangeney_strip("covering", dp=dp, width=w) for dp, w in runs]
+        outs = [mangeney_strip(law, dp=dp, width=w) for dp, w in runs]
     _report("Mangeney", [dp for dp, _ in runs], outs, capsys)
     l1 = [o["L1"] for o in outs]
     assert l1[0] > l1[1] > l1[2], l1
@@ -109,18 +116,6 @@ def _report(name, dps, outs, capsys):
         for dp, o in zip(dps, outs, strict=True):
             fronts = ", ".join(f"{f:.0%} {o[f][0]:.2f} ({o[f][1]:.2f})" for f in (0.01, 0.05, 0.1))
             print(f"\n{name} 2-D dp {dp}: {fronts} m; L1 {o['L1']:.4f}; dam {o['dam']:.3f} m")
-
-
-def test_ritter_2d_front_with_the_stretched_law():
-    """Measured 2026-12-18: 5 % front 8.69 m (exact 8.83), 1 % 10.91 (11.30), 10 % 6.98 (6.99),
-    L1 0.99 %, dam-site depth 0.893 m (0.889)."""
-    _check(ritter_strip("stretched"), 0.04, dam=4 * H0 / 9)
-
-
-def test_mangeney_2d_front_with_the_stretched_law():
-    """Measured 2026-12-18: 5 % front 36.14 m (exact 36.42), 1 % 41.74 (42.53), 10 % 32.04
-    (31.84), L1 0.97 %."""
-    _check(mangeney_strip("stretched"), 0.06)
 
 
 @pytest.mark.xfail(
@@ -138,34 +133,11 @@ def test_ritter_2d_fronts_converge_with_the_stretched_law(capsys):
     """Particles at h0 / 8, h0 / 16, h0 / 32 (measured 2026-12-18): L1 1.46, 0.99, 0.75 %;
     5 % fronts 8.94, 8.69, 8.86 m (exact 8.83); dam-site depth 0.897, 0.893, 0.891 m."""
     outs = [ritter_strip("stretched", dp=dp) for dp in (0.25, 0.125, 0.0625)]
-    with capsys.disabled():
-        for dp, o in zip((0.25, 0.125, 0.0625), outs, strict=True):
-            fronts = ", ".join(f"{f:.0%} {o[f][0]:.2f} ({o[f][1]:.2f})" for f in (0.01, 0.05, 0.1))
-            print(f"\nRitter 2-D dp {dp}: {fronts} m; L1 {o['L1']:.4f}; dam {o['dam']:.3f} m")
+    _report("Ritter", (0.25, 0.125, 0.0625), outs, capsys)
     l1 = [o["L1"] for o in outs]
     assert l1[0] > l1[1] > l1[2], l1
     for o in outs:
         _check(o, 0.04, dam=4 * H0 / 9)
-
-
-@pytest.mark.slow
-def test_mangeney_2d_fronts_converge_with_the_stretched_law(capsys):
-    """Particles at h0 / 4, h0 / 8, h0 / 16 on strips 32, 20 and 24 m wide (more than four of
-    the tips' largest smoothing lengths, up to 5 m); measured values in docs/flow.md, Fronts."""
-    runs = ((0.5, 32.0), (0.25, 20.0), (0.125, 24.0))
-    with warnings.catch_warnings():
-        warnings.simplefilter("error", RuntimeWarning)  # every strip wide enough
-        outs = [mangeney_strip("stretched", dp=dp, width=w) for dp, w in runs]
-    with capsys.disabled():
-        for (dp, _), o in zip(runs, outs, strict=True):
-            fronts = ", ".join(f"{f:.0%} {o[f][0]:.2f} ({o[f][1]:.2f})" for f in (0.01, 0.05, 0.1))
-            print(f"\nMangeney 2-D dp {dp}: {fronts} m; L1 {o['L1']:.4f}")
-    l1 = [o["L1"] for o in outs]
-    assert l1[0] > l1[1] > l1[2], l1
-    err5 = [abs(o[0.05][0] - o[0.05][1]) for o in outs]
-    assert err5[2] < err5[0], err5
-    for o in outs:
-        _check(o, 0.06)
 
 
 def test_stoker_exact_solution_is_continuous_where_it_should_be():

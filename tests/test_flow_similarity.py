@@ -35,7 +35,8 @@ def test_v3_similarity_solution_2d():
 def test_similarity_fronts_with_either_law(law):
     """The cap's 5 %-depth fronts (of the initial 4 m) down and across the slope at 10 s, on
     the centre lines, within 1 % of the exact ones (measured 2026-12-18 at particles of 4 / 2 /
-    1 / 0.5 m, either law: within 0.25 %, docs/flow.md, Fronts)."""
+    1 / 0.5 m, isotropic and stretched law: within 0.25 %, docs/flow.md, Fronts; the covering
+    law is held to the same 1 % at 2 m)."""
     from landlab_geoflow.cases.fronts import front_position
 
     t = 10.0

@@ -4,8 +4,10 @@ For particle ``i`` and each quadrant of directions around it (centred on +x, +y,
 -y), the distance to the nearest listed neighbour in that quadrant; for each axis
 pair of opposite quadrants the nearer of the two, and the **coverage distance**
 ``d_i`` the larger of the two pairs' values (pairs with no neighbour on either side
-are left out; 0 if both are). On a square lattice of spacing ``dx``, in any
-orientation, ``d = dx``; on a lattice stretched ``s``-fold along one direction,
+are left out; 0 if both are). On a square lattice of spacing ``dx``, ``d = dx`` in
+every orientation but one: with the lattice's axes on the quadrants' edges (45 deg)
+rounding may put both neighbours of an axis into the other quadrants, and ``d`` reads
+the diagonal, ``sqrt(2) dx``; on a lattice stretched ``s``-fold along one direction,
 ``d = s dx`` wherever the stretch exceeds the spacing across, at the last column too
 (its empty side is left out). A compact or isotropically spread set gives about its
 mean spacing, so a length law ``l >= kappa_c d`` with ``kappa_c`` below the

@@ -167,8 +167,10 @@ class StageEvaluator:
     # nearest neighbours along its most stretched axis
     _COVER_KAPPA = 1.0
     # ... reached gradually: a floor rises by at most this factor per evaluation (below the
-    # pair lists' growth bound, so that a jump of the coverage distance, e.g. a neighbour
-    # crossing from one quadrant to the next, never forces new lists)
+    # 1.1 growth bound of velocity Verlet's lists, built at every evaluation, so that there a
+    # jump of the coverage distance, e.g. a neighbour crossing from one quadrant to the
+    # next, never forces new lists; the Runge-Kutta stages share the step's lists, and a
+    # floor still rising at the second stage may reach their bound and force new ones)
     _COVER_GROWTH = 1.05
 
     def __init__(self, params, domain, state, lists, timings):
