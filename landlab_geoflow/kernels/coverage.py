@@ -24,7 +24,7 @@ from .neighbours import min_image
 
 
 @njit(cache=True, parallel=True)  # no fastmath: empty quadrants are infinite
-def coverage_distance(start, index, x, y, px, py):
+def coverage_distance(start, index, x, y, px, py, counts):
     """Coverage distance ``d_i`` of every target of a same-set pair list (m).
 
     Parameters
@@ -32,6 +32,8 @@ def coverage_distance(start, index, x, y, px, py):
     start, index : pair list of a particle set with itself (a particle may list itself)
     x, y : positions
     px, py : periods (0 = not periodic)
+    counts : bool, the particles that take part: the others are no one's neighbours
+        and get 0
 
     Examples
     --------
@@ -41,14 +43,21 @@ def coverage_distance(start, index, x, y, px, py):
     >>> n = x.size
     >>> start = np.arange(n + 1) * n
     >>> index = np.tile(np.arange(n, dtype=np.int32), n)
-    >>> d = coverage_distance(start, index, x, y, 0.0, 0.0)
+    >>> d = coverage_distance(start, index, x, y, 0.0, 0.0, np.ones(n, bool))
     >>> float(d[12]), float(d[4]), float(d[0])  # centre, last column, corner
     (3.0, 3.0, 3.0)
+    >>> counts = np.ones(n, bool)
+    >>> counts[[7, 17]] = False  # the centre's neighbours across left out
+    >>> d = coverage_distance(start, index, x, y, 0.0, 0.0, counts)
+    >>> float(d[12]), float(d[7])
+    (3.0, 0.0)
     """
     n = start.shape[0] - 1
     out = np.zeros(n)
     inf = np.inf
     for i in prange(n):
+        if not counts[i]:
+            continue
         # squared distance of the nearest neighbour in the quadrant centred on +x, +y, -x, -y
         n0 = n1 = n2 = n3 = inf
         for q in range(start[i], start[i + 1]):
@@ -56,7 +65,7 @@ def coverage_distance(start, index, x, y, px, py):
             dx = min_image(x[j] - x[i], px)
             dy = min_image(y[j] - y[i], py)
             r2 = dx * dx + dy * dy
-            if j == i or r2 <= 0.0:
+            if j == i or r2 <= 0.0 or not counts[j]:
                 continue
             if abs(dx) >= abs(dy):
                 if dx > 0.0:

@@ -172,6 +172,13 @@ class StageEvaluator:
     # next, never forces new lists; the Runge-Kutta stages share the step's lists, and a
     # floor still rising at the second stage may reach their bound and force new ones)
     _COVER_GROWTH = 1.05
+    # ... among particles of at least this fraction of their set's mass-weighted mean mass
+    # (sum m^2 / sum m, which specks barely move); lighter ones, such as the new water
+    # particles of entrainment, keep the isotropic law and are not counted as neighbours:
+    # a bound spanning the gap to the set's next particles would sum a speck's height and
+    # drag over heavy neighbours metres away, and a speck between two columns would
+    # shorten their coverage distances
+    _COVER_MIN_MASS = 0.01
 
     def __init__(self, params, domain, state, lists, timings):
         self.params = params
@@ -192,17 +199,23 @@ class StageEvaluator:
         """The covering law's lower bounds of the smoothing lengths (None for the other
         laws, for 1-D and for an empty phase): ``_COVER_KAPPA`` coverage distances
         (:func:`~landlab_geoflow.kernels.coverage.coverage_distance`, from the lists'
-        pairs), rising by at most a factor ``_COVER_GROWTH`` per evaluation."""
+        pairs), rising by at most a factor ``_COVER_GROWTH`` per evaluation. Particles
+        lighter than ``_COVER_MIN_MASS`` times their set's mass-weighted mean mass take no
+        part: no bound, and no one's neighbour in the coverage distances."""
         if self.params.smoothing_length_law != "covering" or self.domain.dim != 2:
             return None, None
-        per = self.domain.kernel_periods
+        dom, st = self.domain, self.state
+        per = dom.kernel_periods
         out = []
         with self.timings.tick("summation"):
-            for pairs, x, ky, ell0 in ((lists.ss, xs, kys, ells0), (lists.ww, xw, kyw, ellw0)):
+            for pairs, x, ky, ell0, p in ((lists.ss, xs, kys, ells0, st.s),
+                                          (lists.ww, xw, kyw, ellw0, st.w)):  # fmt: skip
                 if pairs is None:
                     out.append(None)
                     continue
-                d = coverage_distance(*pairs, x, ky, per[0], per[1])
+                m = dom.sph_mass(p)
+                counts = m >= self._COVER_MIN_MASS * (m @ m) / m.sum()
+                d = coverage_distance(*pairs, x, ky, per[0], per[1], counts)
                 out.append(np.minimum(self._COVER_KAPPA * d, self._COVER_GROWTH * ell0))
         return out[0], out[1]
 
