@@ -147,7 +147,8 @@ class SPHTwoPhaseFlow(Component):
         particle stretched along the flow keeps the neighbours ahead of and behind it;
         where ``d`` sets ``l`` the height is the plain kernel sum. Particles lighter
         than 1 % of their set's mass-weighted mean mass (e.g. entrainment's new water
-        particles) keep the isotropic law and count as no one's neighbour there.
+        particles) keep the isotropic law and are left out of the other particles'
+        coverage distances.
         "stretched": the isotropic law up to 1.5 seeding areas ``m / h``, then ``l``
         grows like the area (the 1-D law). docs/flow.md, Fronts.
     partner_coupling : {"nearest", "none"}

@@ -213,7 +213,9 @@ def _solid_runout(spacing, vt, r_u0, end_time=1000):
 
 # The solid front at 1000 s (40 m particles) moves by up to 257 m when only the step
 # sequence changes (cfl 0.28 / 0.30 / 0.32) and by 192 m with other output times
-# (2026-12-20, docs/cases.md): a change within this margin is not a trend.
+# (2026-12-20, docs/cases.md): a change within this margin is not a trend. Liquefied
+# (r_u0 = 1) the step sequence alone moves it by 1.3 km at V_T = 1.5e-6 m/s (2026-12-21),
+# about the first step of that sweep (docs/cases.md).
 RUNOUT_NOISE_40M = 400.0
 
 

@@ -47,10 +47,10 @@ def coverage_distance(start, index, x, y, px, py, counts):
     >>> float(d[12]), float(d[4]), float(d[0])  # centre, last column, corner
     (3.0, 3.0, 3.0)
     >>> counts = np.ones(n, bool)
-    >>> counts[[7, 17]] = False  # the centre's neighbours across left out
+    >>> counts[[11, 13]] = False  # the centre's neighbours along x left out
     >>> d = coverage_distance(start, index, x, y, 0.0, 0.0, counts)
-    >>> float(d[12]), float(d[7])
-    (3.0, 0.0)
+    >>> round(float(d[12]), 3), float(d[11])  # x now reads sqrt(3**2 + 1), 11 gets 0
+    (3.162, 0.0)
     """
     n = start.shape[0] - 1
     out = np.zeros(n)
