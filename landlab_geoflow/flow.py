@@ -140,15 +140,15 @@ class SPHTwoPhaseFlow(Component):
         different rows act as one column (mass per unit width = volume / strip
         width), as in the paper's 1-D dam break and the analytic tests.
     smoothing_length_law : {"isotropic", "stretched", "covering"}
-        2-D only. "isotropic" (default): ``l = kappa (m / h)^(1/2)``, whose thin
-        fronts stall. "covering": ``l = max(kappa (m / h)^(1/2), d)`` with ``d`` the
+        2-D only. "covering" (default): ``l = max(kappa (m / h)^(1/2), d)`` with ``d`` the
         particle's coverage distance (the larger, over the x and y axes, of the
         distance to the nearer of its nearest neighbours on the two sides), so that a
         particle stretched along the flow keeps the neighbours ahead of and behind it;
         where ``d`` sets ``l`` the height is the plain kernel sum. Particles lighter
         than 1 % of their set's mass-weighted mean mass (e.g. entrainment's new water
         particles) keep the isotropic law and are left out of the other particles'
-        coverage distances.
+        coverage distances. "isotropic": ``l = kappa (m / h)^(1/2)``, whose thin
+        fronts stall.
         "stretched": the isotropic law up to 1.5 seeding areas ``m / h``, then ``l``
         grows like the area (the 1-D law). docs/flow.md, Fronts.
     partner_coupling : {"nearest", "none"}
@@ -256,7 +256,7 @@ class SPHTwoPhaseFlow(Component):
         dimension=2,
         pressure_gravity="bed_normal",
         wall_correction=True,
-        smoothing_length_law="isotropic",
+        smoothing_length_law="covering",
         partner_coupling="nearest",
         max_porosity=1.0,
     ):

@@ -18,7 +18,7 @@ from landlab_geoflow.cases.popocatepetl import fronts, popocatepetl_config, sepa
 
 N_MAX = 0.2857
 # Air in the deposit at 1800 s, as a share of its pore volume: the release has none, the
-# deposit 2.6 % (20 m particles, 2026-12-20; docs/cases.md)
+# deposit 2.7 % (20 m particles, 2026-12-21; docs/cases.md)
 AIR_SHARE = 0.05
 RELEASED = {"solid": 92_000.0, "water": 68_000.0}
 
@@ -88,7 +88,7 @@ def first_25s():
 
 
 def test_first_25s_the_skeleton_is_locked(first_25s):
-    """40 m particles at 25 s (measured 2026-12-20: median 4.4e-4 m/s; 92 % of the body
+    """40 m particles at 25 s (measured 2026-12-21: median 3.8e-4 m/s; 97 % of the body
     within 0.01 of n_max): the pore water moves with its skeleton in most of the body."""
     rel, share = _locked_skeleton(first_25s.components["flow"])
     assert rel <= 5e-3
@@ -97,8 +97,8 @@ def test_first_25s_the_skeleton_is_locked(first_25s):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="measured 2026-12-20 at 40 / 20 m: 95th percentile of |v_pore - v_s| in the body"
-    " 0.90 / 0.54 m/s; where free water runs over the skeleton the water particles, one"
+    reason="measured 2026-12-21 at 40 / 20 m: 95th percentile of |v_pore - v_s| in the body"
+    " 0.62 / 0.60 m/s; where free water runs over the skeleton the water particles, one"
     " velocity each, carry pore water away (docs/cases.md, the skeleton's tails)",
 )
 def test_first_25s_the_whole_body_is_locked(first_25s):
@@ -141,8 +141,8 @@ def test_full_run_volumes_peclet_and_locked_skeleton(report):
     _volumes_exact(result)
     assert 3e-3 <= _peclet_in_the_body(result.snapshots.sel(time=25.0)) <= 5e-2
     rel, share = _locked_skeleton(_run(20, 25).components["flow"])
-    assert rel <= 5e-3  # measured 7.5e-4 m/s
-    assert share >= 0.5  # measured 73 %
+    assert rel <= 5e-3  # measured 6.2e-4 m/s
+    assert share >= 0.5  # measured 76 %
 
 
 @pytest.mark.slow
@@ -176,7 +176,7 @@ def to_deposition():
 def test_deposition_stop_waits_for_the_water(to_deposition):
     """The default stop rule at 20 m: the solid is at rest long before the run stops;
     it stops once the water's energy too is below 0.2 % of its own peak (measured
-    2026-12-20: stop at 1,319 s)."""
+    2026-12-21: stop at 1,488 s)."""
     result = to_deposition
     _volumes_exact(result)
     assert result.summary["stop_reason"] == "deposition"
@@ -185,7 +185,7 @@ def test_deposition_stop_waits_for_the_water(to_deposition):
     peak = int(np.argmax(e_s))
     below = e_s < 0.002 * e_s[peak]
     below[:peak] = False
-    # from here on the solid stays under its threshold (measured: from about 540 s)
+    # from here on the solid stays under its threshold (measured: from about 384 s)
     first = int(np.argmax(below))
     assert below[first] and np.all(below[first:])
     assert result.summary["end_time_s"] > t[first] + 300.0
@@ -197,8 +197,8 @@ def test_deposition_stop_waits_for_the_water(to_deposition):
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="measured 2026-12-20 at 20 m: the solid front stops at 10.5 km, the free water"
-    " runs to 18.4 km (farthest node deeper than 5 cm) by the stop at 1,319 s, on the synthetic"
+    reason="measured 2026-12-21 at 20 m: the solid front stops at 10.5 km, the free water"
+    " runs to 18.6 km (farthest node deeper than 5 cm) by the stop at 1,488 s, on the synthetic"
     " stand-in for the gorge",
 )
 def test_runout_14_km(to_deposition):
@@ -211,20 +211,27 @@ def _solid_runout(spacing, vt, r_u0, end_time=1000):
     return fronts(res)[-1]["solid_front_m"]
 
 
-# The solid front at 1000 s (40 m particles) moves by up to 257 m when only the step
-# sequence changes (cfl 0.28 / 0.30 / 0.32) and by 192 m with other output times
-# (2026-12-20, docs/cases.md): a change within this margin is not a trend. Liquefied
-# (r_u0 = 1) the step sequence alone moves it by 1.3 km at V_T = 1.5e-6 m/s (2026-12-21),
-# about the first step of that sweep (docs/cases.md).
-RUNOUT_NOISE_40M = 400.0
+# Drained (r_u0 = 0, V_T = 15 mm/s) the solid front at 1000 s (40 m particles) moves by up
+# to 678 m when only the step sequence changes (cfl 0.28 / 0.30 / 0.32: 8,301 / 7,890 /
+# 8,568 m, 2026-12-21) and by 192 m with other output times (2026-12-20, docs/cases.md): a
+# change within this margin is not a trend.
+RUNOUT_NOISE_40M = 1000.0
+# Liquefied (r_u0 = 1) the lahar breaks into surges, the leading one sets the solid front,
+# and at 40 m the step sequence alone moves it by kilometres. At 20 m particles the same
+# cfl triple moves it by 764 m (V_T = 1.5e-6 m/s) and 676 m (1.5e-5 m/s) with the covering
+# law (2026-12-21, docs/cases.md).
+RUNOUT_NOISE_20M_LIQUEFIED = 1000.0
 
 
 @pytest.mark.slow
 def test_liquefied_runout_falls_as_terminal_velocity_rises():
     """r_u0 = 1: the release starts liquefied and keeps its pore pressure for about
-    h^2 / c_v (c_v = k E_m / (rho_w g), k from V_T): the lower V_T, the longer it flows."""
-    runouts = [_solid_runout(40, vt, 1) for vt in (1.5e-6, 1.5e-5, 1.5e-4, 1.5e-3)]
-    assert all(a > b + RUNOUT_NOISE_40M for a, b in zip(runouts, runouts[1:], strict=False))
+    h^2 / c_v (c_v = k E_m / (rho_w g), k from V_T): the lower V_T, the longer it flows.
+    Measured 2026-12-21 at 20 m: 20,887 / 19,162 / 16,432 / 12,128 m at V_T = 1.5e-6 /
+    1.5e-5 / 1.5e-4 / 1.5e-3 m/s."""
+    runouts = [_solid_runout(20, vt, 1) for vt in (1.5e-6, 1.5e-5, 1.5e-4, 1.5e-3)]
+    steps = zip(runouts, runouts[1:], strict=False)
+    assert all(a > b + RUNOUT_NOISE_20M_LIQUEFIED for a, b in steps), runouts
 
 
 @pytest.mark.slow

@@ -47,8 +47,8 @@ def test_deposit_on_screen(low):
 @pytest.mark.xfail(
     strict=True,
     reason="the paper reports a ~2 cm maximum deposit in the deposition area (section 3.2, "
-    "Figure 7); we get 3.5 cm (drained 0.64 L, cfl 0.3, measured 2026-12-18), 3.6 cm at "
-    "cfl 0.15, 3.1 / 2.8 cm at phi 26.8 / 27.0 deg (docs/cases.md)",
+    "Figure 7); we get 4.0 cm (drained 0.64 L, cfl 0.3, measured 2026-12-21; 3.5 cm with "
+    "the isotropic law, 3.6 cm at cfl 0.15, 3.1 / 2.8 cm at phi 26.8 / 27.0 deg, docs/cases.md)",
 )
 def test_deposit_in_deposition_area(low):
     # 2 +/- 1 cm: the paper's ~2 cm with the same +/- 1 cm reading of a figure as the screen's

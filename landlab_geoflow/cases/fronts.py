@@ -20,8 +20,8 @@ linearly to the crossing. L1 is ``sum |h - h_exact| / sum h_exact`` over the
 rarefaction (Ritter), the fan (Mangeney) or the fan and the plateau (Stoker).
 
 ``python -m landlab_geoflow.cases.fronts --out DIR`` runs Ritter and Mangeney with the
-three smoothing-length laws (``"isotropic"``, the default, ``"stretched"`` and
-``"covering"``) at particles h0/16 (Ritter) and h0/8 (Mangeney), prints the fronts and
+three smoothing-length laws (``"covering"``, the default, ``"isotropic"`` and
+``"stretched"``) at particles h0/16 (Ritter) and h0/8 (Mangeney), prints the fronts and
 writes ``fronts.png`` (computed against exact profiles, fronts marked) and ``fronts.csv``;
 ``--convergence LAW`` runs Ritter, Mangeney and Stoker with one law at three resolutions.
 

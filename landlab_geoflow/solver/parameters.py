@@ -172,7 +172,7 @@ class FlowParameters:
     dimension: int = 2
     pressure_gravity: str = "bed_normal"
     wall_correction: bool = True
-    smoothing_length_law: str = "isotropic"
+    smoothing_length_law: str = "covering"
     partner_coupling: str = "nearest"
     max_porosity: float = 1.0
 
