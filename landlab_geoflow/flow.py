@@ -139,7 +139,7 @@ class SPHTwoPhaseFlow(Component):
         grid whose top and bottom edges are LOOPED; particles at the same x in
         different rows act as one column (mass per unit width = volume / strip
         width), as in the paper's 1-D dam break and the analytic tests.
-    smoothing_length_law : {"isotropic", "stretched", "covering"}
+    smoothing_length_law : {"covering", "isotropic", "stretched"}
         2-D only. "covering" (default): ``l = max(kappa (m / h)^(1/2), d)`` with ``d`` the
         particle's coverage distance (the larger, over the x and y axes, of the
         distance to the nearer of its nearest neighbours on the two sides), so that a

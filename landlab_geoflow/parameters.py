@@ -277,7 +277,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "pressure_gravity": _flow_key("str", "pressure_gravity"),
         "wall_correction": _flow_key("bool", "wall_correction"),
         "smoothing_length_law": _flow_key(
-            "str", "smoothing_length_law", doc="2-D: isotropic, stretched or covering (fronts)"
+            "str", "smoothing_length_law", doc="2-D: covering (default), isotropic, stretched"
         ),
         "partner_coupling": _flow_key(
             "str", "partner_coupling", doc="co-located partners in the drag: nearest or none"

@@ -81,11 +81,11 @@ def test_volume_bookkeeping(low, high, no_screen):
         vs0 = f.solid_volume + f.outflow_solid_volume
         assert abs(s["solid_volume_balance"]) <= 1e-10 * vs0
         assert abs(s["water_volume_balance"]) <= 1e-10 * 0.010
-    # drained water: the low-permeability run 0.64 L at cfl 0.3 and at 0.15 (docs/cases.md,
-    # 2026-12-18; converged in the time step): the band 0.5-0.8 L allows +/- 25 %
+    # drained water: the low-permeability run 0.64 L at cfl 0.3 (2026-12-21) and, with the
+    # isotropic law, at 0.15 too (docs/cases.md, 2026-12-18): the band 0.5-0.8 L allows +/- 25 %
     assert 0.5e-3 <= low.summary["drained_water_volume_m3"] <= 0.8e-3
     # the more permeable soil desaturates faster (paper section 3.2): most of its 10 L drains
-    # (8.6 L, docs/cases.md), and at least five times what the low-permeability run drains
+    # (8.7 L, docs/cases.md), and at least five times what the low-permeability run drains
     # (V_T and so k are 25 times larger)
     assert high.summary["drained_water_volume_m3"] <= 0.010
     assert high.summary["drained_water_volume_m3"] >= 5.0 * low.summary["drained_water_volume_m3"]
