@@ -18,13 +18,20 @@ Run (from the repository root, on an idle machine)::
     python benchmarks/bench_cases.py                       # every case, this tree
     python benchmarks/bench_cases.py --cases popo_20m dam_break_1e4 --compare main~5
     python benchmarks/bench_cases.py --cases popo_5m --full    # to deposition
+    # the same physics in both trees: this tree's options set to an old tree's defaults
+    python benchmarks/bench_cases.py --cases popo_20m --compare 1b2fafc \
+        --set material.max_porosity=1 --set numerics.smoothing_length_law=isotropic
+    python benchmarks/bench_cases.py --cases flume_high --compare 1b2fafc \
+        --set flow.smoothing_length_law=isotropic
 
 Cases (simulated time in brackets; ``--full`` runs the Popocatepetl and Colima cases
 to their deposition stop instead): ``popo_20m`` (100 s), ``popo_10m`` (30 s),
 ``popo_5m`` (60 s; 5 m is the paper's resolution), ``colima`` (60 s),
 ``dam_break_1e3``, ``dam_break_1e4``, ``dam_break_1e5`` (flat, 2-D, 20 steps after one
 warm-up step), ``avawog`` (dry Coulomb avalanche, 5 s; the AvaFrame side-by-side is
-``benchmarks/vs_avaframe/``).
+``benchmarks/vs_avaframe/``), ``flume_low``, ``flume_high`` (the Trondheim flume with its
+drainage screen, 10 s: a few hundred particles, so the cost per step outside the
+kernels shows).
 """
 
 from __future__ import annotations
@@ -48,6 +55,8 @@ CASES = {
     "dam_break_1e4": dict(kind="flat", n=10_000, steps=20),
     "dam_break_1e5": dict(kind="flat", n=100_000, steps=20),
     "avawog": dict(kind="file", path="benchmarks/vs_avaframe/avawog.toml", spacing=None, end=5.0),
+    "flume_low": dict(kind="flume", permeability="low", end=10.0),
+    "flume_high": dict(kind="flume", permeability="high", end=10.0),
 }
 # small runs of every code path, run once per tree before the cases: numba compiles (and
 # caches) each kernel on first use, which must not fall into a measured case
@@ -55,6 +64,7 @@ WARMUP = (
     dict(kind="config", case="popocatepetl", spacing=60.0, end=3.0),
     dict(kind="flat", n=1_000, steps=2),
     dict(kind="file", path="benchmarks/vs_avaframe/avawog.toml", spacing=20.0, end=0.5),
+    dict(kind="flume", permeability="high", end=0.2),
 )
 SPLIT = ("neighbours", "summation", "forces", "interaction", "grid_output", "processes", "rest")
 
@@ -113,8 +123,9 @@ def _timed(obj, name, acc, key):
     setattr(obj, name, wrapper)
 
 
-def _build(spec):
-    """(flow, processes, label) of a case."""
+def _build(spec, sets=()):
+    """(flow, processes, config) of a case; ``sets``: ``KEY=VALUE`` overrides of the
+    case's config (a flume case takes ``flow.KEYWORD=VALUE``, a keyword of the flow)."""
     if spec["kind"] == "flat":
         sys.path.insert(0, str(ROOT / "benchmarks"))
         from bench_dam_break import dam_break
@@ -124,12 +135,25 @@ def _build(spec):
         flow = SPHTwoPhaseFlow(dam_break(spec["n"]), basal_friction_angle=20.0,
                                terminal_velocity=5.0)  # fmt: skip
         return flow, []
+    if spec["kind"] == "flume":
+        from landlab_geoflow.cases.trondheim import trondheim_flume_model
+
+        opts = {}
+        for kv in sets:
+            key, value = kv.split("=", 1)
+            if not key.startswith("flow."):
+                raise SystemExit(f"a flume case takes flow.KEYWORD=VALUE, got {kv!r}")
+            opts[key[5:]] = json.loads(value) if value[:1] in "0123456789-[{" else value
+        kw = dict(flow_options=opts) if opts else {}  # (older trees take no flow_options)
+        _, flow, processes, _ = trondheim_flume_model(spec["permeability"], **kw)
+        return flow, list(processes), None
     from landlab_geoflow.config import load_config
     from landlab_geoflow.model_setup import build_components, prepare_inputs
 
     overrides = {}
     if spec.get("spacing"):
         overrides["numerics.particle_spacing"] = f"{spec['spacing']} m"
+    overrides.update(kv.split("=", 1) for kv in sets)
     if spec["kind"] == "config":
         from landlab_geoflow.cases.registry import case_config_path
 
@@ -141,7 +165,7 @@ def _build(spec):
     return flow, list(comps.values()), cfg
 
 
-def worker(name, full, threads):
+def worker(name, full, threads, sets=()):
     import numba
 
     if threads:
@@ -151,16 +175,16 @@ def worker(name, full, threads):
             measure(name, spec, False)
         print("RESULT " + json.dumps(dict(case=name)))
         return
-    print("RESULT " + json.dumps(measure(name, CASES[name], full)))
+    print("RESULT " + json.dumps(measure(name, CASES[name], full, sets)))
 
 
-def measure(name, spec, full):
+def measure(name, spec, full, sets=()):
     """One case in this process: the row of the table (a dict)."""
     import numba
     import numpy as np
 
     t_setup = time.perf_counter()
-    built = _build(spec)
+    built = _build(spec, sets)
     flow, procs = built[0], built[1]
     setup = time.perf_counter() - t_setup
     acc = dict(grid_output=0.0, processes=0.0, report=0.0)
@@ -203,9 +227,10 @@ def measure(name, spec, full):
         ps = flow.particle_steps - ps0
     else:
         cfg = built[2]
-        run = cfg["run"]
+        run = cfg["run"] if cfg is not None else dict(stop="end_time", quiet_duration=10.0,
+                                                      kinetic_energy_fraction=None)  # fmt: skip
         deposition = full and run["stop"] == "deposition"
-        end = run["end_time"] if full else spec["end"]
+        end = run["end_time"] if full and cfg is not None else spec["end"]
         t0 = dict(flow.timings)
         ps0 = flow.particle_steps
         wall0 = time.perf_counter()
@@ -242,7 +267,7 @@ def measure(name, spec, full):
         neighbours_max=int(nb_max),
         split_s={k: float(split[k]) for k in SPLIT if k in split},
     )
-    if spec["kind"] != "flat":
+    if spec["kind"] not in ("flat", "flume"):
         out["runout_m_or_extent"] = _extent(flow, built[2])
     return out
 
@@ -259,9 +284,12 @@ def _extent(flow, cfg):
 
 
 # ------------------------------------------------------------------ parent
-def run_case(tree: Path, name: str, full: bool, threads: int | None, timeout: float) -> dict:
+def run_case(tree: Path, name: str, full: bool, threads: int | None, timeout: float,
+             sets=()) -> dict:  # fmt: skip
     env = dict(os.environ, PYTHONPATH=str(tree))
     cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", name]
+    for kv in sets if name != "warmup" else ():
+        cmd += ["--set", kv]
     if full:
         cmd.append("--full")
     if threads:
@@ -305,10 +333,24 @@ def main(argv=None):
     ap.add_argument("--threads", type=int, default=None, help="numba threads (default all)")
     ap.add_argument("--timeout", type=float, default=3600.0, help="per case and tree (s)")
     ap.add_argument("--json", metavar="FILE", help="also write every result to FILE")
+    ap.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="config override of the cases (flume: flow.KEYWORD=VALUE), this tree",
+    )
+    ap.add_argument(
+        "--set-old",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="the same for the tree of --compare",
+    )
     ap.add_argument("--worker", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.worker:
-        worker(args.worker, args.full, args.threads)
+        worker(args.worker, args.full, args.threads, args.set)
         return
     trees = [("new", ROOT)]
     tmp = None
@@ -330,8 +372,10 @@ def main(argv=None):
                 raise SystemExit(f"warm-up of the {label} tree failed: {r['error']}")
         for name in args.cases:
             for label, tree in trees:
-                r = run_case(tree, name, args.full, args.threads, args.timeout)
+                sets = args.set_old if label == "old" else args.set
+                r = run_case(tree, name, args.full, args.threads, args.timeout, sets)
                 r["tree"] = label
+                r["set"] = list(sets)
                 results.append(r)
                 print(fmt(r, label), flush=True)
     finally:

@@ -211,15 +211,15 @@ def _solid_runout(spacing, vt, r_u0, end_time=1000):
     return fronts(res)[-1]["solid_front_m"]
 
 
-# Drained (r_u0 = 0, V_T = 15 mm/s) the solid front at 1000 s (40 m particles) moves by up
-# to 678 m when only the step sequence changes (cfl 0.28 / 0.30 / 0.32: 8,301 / 7,890 /
-# 8,568 m, 2026-12-21) and by 192 m with other output times (2026-12-20, docs/cases.md): a
-# change within this margin is not a trend.
+# Drained (r_u0 = 0) the solid front at 1000 s (40 m particles) moves by 851 / 678 / 719 m
+# at V_T = 1.5e-3 / 1.5e-2 / 1.5e-1 m/s when only the step sequence changes (cfl 0.28 /
+# 0.30 / 0.32; at 15 mm/s 8,301 / 7,890 / 8,568 m, 2026-12-21) and by 192 m with other output
+# times (2026-12-20, docs/cases.md): a change within this margin is not a trend.
 RUNOUT_NOISE_40M = 1000.0
 # Liquefied (r_u0 = 1) the lahar breaks into surges, the leading one sets the solid front,
 # and at 40 m the step sequence alone moves it by kilometres. At 20 m particles the same
-# cfl triple moves it by 764 m (V_T = 1.5e-6 m/s) and 676 m (1.5e-5 m/s) with the covering
-# law (2026-12-21, docs/cases.md).
+# cfl triple moves it by 764 / 676 / 710 / 1,198 m at V_T = 1.5e-6 / 1.5e-5 / 1.5e-4 /
+# 1.5e-3 m/s with the covering law (2026-12-21, docs/cases.md).
 RUNOUT_NOISE_20M_LIQUEFIED = 1000.0
 
 
