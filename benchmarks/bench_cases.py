@@ -18,7 +18,7 @@ Run (from the repository root, on an idle machine)::
     python benchmarks/bench_cases.py                       # every case, this tree
     python benchmarks/bench_cases.py --cases popo_20m dam_break_1e4 --compare main~5
     python benchmarks/bench_cases.py --cases popo_5m --full    # to deposition
-    # the same physics in both trees: this tree's options set to an old tree's defaults
+    # the closest settings in both trees: this tree's options set to an old tree's defaults
     python benchmarks/bench_cases.py --cases popo_20m --compare 1b2fafc \
         --set material.max_porosity=1 --set numerics.smoothing_length_law=isotropic
     python benchmarks/bench_cases.py --cases flume_high --compare 1b2fafc \
@@ -32,6 +32,12 @@ warm-up step), ``avawog`` (dry Coulomb avalanche, 5 s; the AvaFrame side-by-side
 ``benchmarks/vs_avaframe/``), ``flume_low``, ``flume_high`` (the Trondheim flume with its
 drainage screen, 10 s: a few hundred particles, so the cost per step outside the
 kernels shows).
+
+``--set KEY=VALUE`` (repeatable) overrides the config of the Popocatepetl, Colima and
+avaWog cases (a flume case takes ``flow.KEYWORD=VALUE``, a keyword of the flow; the flat
+cases none) in this tree, ``--set-old`` in the tree of ``--compare``; each value is read
+as TOML, else as a string. The warm-up runs without them, so a kernel reached only
+through an override compiles inside the first case that uses it.
 """
 
 from __future__ import annotations
@@ -43,6 +49,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import tomllib
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -123,10 +130,29 @@ def _timed(obj, name, acc, key):
     setattr(obj, name, wrapper)
 
 
+def _overrides(sets) -> dict:
+    """``KEY=VALUE`` items as a dict, each value read as TOML (as ``geoflow run --set``
+    reads it) or else taken as a plain string."""
+    out = {}
+    for kv in sets:
+        key, sep, value = kv.partition("=")
+        if not sep or not key.strip():
+            raise SystemExit(f"--set {kv!r}: expected KEY=VALUE")
+        try:
+            out[key.strip()] = tomllib.loads(f"v = {value}")["v"]
+        except tomllib.TOMLDecodeError:
+            out[key.strip()] = value.strip()
+    return out
+
+
 def _build(spec, sets=()):
     """(flow, processes, config) of a case; ``sets``: ``KEY=VALUE`` overrides of the
-    case's config (a flume case takes ``flow.KEYWORD=VALUE``, a keyword of the flow)."""
+    case's config (a flume case takes ``flow.KEYWORD=VALUE``, a keyword of the flow;
+    the flat cases take none)."""
+    over = _overrides(sets)
     if spec["kind"] == "flat":
+        if over:
+            raise SystemExit("the flat cases take no --set")
         sys.path.insert(0, str(ROOT / "benchmarks"))
         from bench_dam_break import dam_break
 
@@ -138,12 +164,10 @@ def _build(spec, sets=()):
     if spec["kind"] == "flume":
         from landlab_geoflow.cases.trondheim import trondheim_flume_model
 
-        opts = {}
-        for kv in sets:
-            key, value = kv.split("=", 1)
-            if not key.startswith("flow."):
-                raise SystemExit(f"a flume case takes flow.KEYWORD=VALUE, got {kv!r}")
-            opts[key[5:]] = json.loads(value) if value[:1] in "0123456789-[{" else value
+        bad = [k for k in over if not k.startswith("flow.")]
+        if bad:
+            raise SystemExit(f"a flume case takes flow.KEYWORD=VALUE, got {bad}")
+        opts = {k[5:]: v for k, v in over.items()}
         kw = dict(flow_options=opts) if opts else {}  # (older trees take no flow_options)
         _, flow, processes, _ = trondheim_flume_model(spec["permeability"], **kw)
         return flow, list(processes), None
@@ -153,7 +177,7 @@ def _build(spec, sets=()):
     overrides = {}
     if spec.get("spacing"):
         overrides["numerics.particle_spacing"] = f"{spec['spacing']} m"
-    overrides.update(kv.split("=", 1) for kv in sets)
+    overrides.update(over)
     if spec["kind"] == "config":
         from landlab_geoflow.cases.registry import case_config_path
 
