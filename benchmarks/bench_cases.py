@@ -49,7 +49,6 @@ import subprocess
 import sys
 import tempfile
 import time
-import tomllib
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -131,18 +130,16 @@ def _timed(obj, name, acc, key):
 
 
 def _overrides(sets) -> dict:
-    """``KEY=VALUE`` items as a dict, each value read as TOML (as ``geoflow run --set``
-    reads it) or else taken as a plain string."""
-    out = {}
-    for kv in sets:
-        key, sep, value = kv.partition("=")
-        if not sep or not key.strip():
-            raise SystemExit(f"--set {kv!r}: expected KEY=VALUE")
-        try:
-            out[key.strip()] = tomllib.loads(f"v = {value}")["v"]
-        except tomllib.TOMLDecodeError:
-            out[key.strip()] = value.strip()
-    return out
+    """``KEY=VALUE`` items as a dict, read by the tree's own ``geoflow run --set`` parser
+    (each value as TOML, else as a plain string)."""
+    if not sets:
+        return {}
+    from landlab_geoflow.cli import InputError, _parse_set
+
+    try:
+        return _parse_set(sets)
+    except InputError as e:
+        raise SystemExit(str(e)) from None
 
 
 def _build(spec, sets=()):
