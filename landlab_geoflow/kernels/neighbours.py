@@ -76,13 +76,21 @@ def _bin(x, y, ell, d, xmin, ymin, cellx, celly, ncx, ncy, px, py):
 
 
 @njit(cache=True, inline="always")
-def _cell_gap(a, c, nc, periodic):
-    """Whole cells between cell index a and the target's cell c along one axis."""
-    d = abs(a - c)
+def _cell_gap(a, c, nc, periodic, u, cell):
+    """Lower bound of the distance along one axis from a target at offset ``u`` inside
+    its cell ``c`` to any source binned in cell ``a``.
+
+    On a periodic axis: the whole cells between the two (minimum image). Otherwise the
+    distance to the cell's slab, the edge cells open outwards (sources beyond the grid
+    are binned there), less 1e-9 of a cell so that rounding never skips a pair.
+    """
     if periodic:
-        d %= nc
-        d = min(d, nc - d)
-    return max(d - 1, 0)
+        d = abs(a - c) % nc
+        return max(min(d, nc - d) - 1, 0) * cell
+    k = a - c
+    lo = k * cell - u if a > 0 else -math.inf  # target below the cell
+    hi = u - (k + 1) * cell if a < nc - 1 else -math.inf  # target above it
+    return max(max(lo, hi) - 1e-9 * cell, 0.0)
 
 
 @njit(cache=True)
@@ -223,11 +231,11 @@ def build_pairs(
     # copied; only longer rows (thin fronts with long smoothing lengths) are scanned twice
     cap = _ROW_CAP
     scratch = np.empty(nt * (cap + 1), dtype=np.int32)  # cap slots and a spare per target
-    levels = (nlev, gcx, gcy, gnx, gny, off_c, off_s, off_o, cmax_all, cd_all, start_all,
-              order_all, need_all, bx, by, bl, bd)  # fmt: skip
+    levels = (nlev, gcx, gcy, gnx, gny, off_c, off_s, off_o)
     for i in prange(nt):
         counts[i + 1] = _scan_levels(i, tx, ty, tell, xmin, ymin, px, py, radius_scale, tdel,
-                                     smax, levels, scratch, i * (cap + 1), cap)  # fmt: skip
+                                     smax, levels, cmax_all, cd_all, start_all, order_all,
+                                     need_all, bx, by, bl, bd, scratch, i * (cap + 1), cap)  # fmt: skip
     for i in range(nt):
         counts[i + 1] += counts[i]
     index = np.empty(counts[nt], dtype=np.int32)
@@ -241,6 +249,7 @@ def build_pairs(
         else:  # a long row: scanned again into a buffer of its own (k slots and a spare)
             row = np.empty(k + 1, dtype=np.int32)
             _scan_levels(i, tx, ty, tell, xmin, ymin, px, py, radius_scale, tdel, smax, levels,
+                         cmax_all, cd_all, start_all, order_all, need_all, bx, by, bl, bd,
                          row, 0, k)  # fmt: skip
             for q in range(k):
                 index[o + q] = row[q]
@@ -248,22 +257,22 @@ def build_pairs(
 
 
 @njit(cache=True)
-def _scan_levels(i, tx, ty, tell, xmin, ymin, px, py, radius_scale, tdel, smax, levels, out,
+def _scan_levels(i, tx, ty, tell, xmin, ymin, px, py, radius_scale, tdel, smax, levels,
+                 cmax_all, cd_all, start_all, order_all, need_all, bx, by, bl, bd, out,
                  offset, cap):  # fmt: skip
     """Sources of target i on every reach level: the first ``cap`` of them into
     ``out[offset : offset + cap]`` (slot ``offset + cap`` is a spare that takes
     the writes beyond them); returns how many there are."""
-    (nlev, gcx, gcy, gnx, gny, off_c, off_s, off_o, cmax_all, cd_all, start_all, order_all,
-     need_all, bx, by, bl, bd) = levels  # fmt: skip
+    nlev, gcx, gcy, gnx, gny, off_c, off_s, off_o = levels
     k = 0
     for lv in range(nlev):
         if off_o[lv + 1] > off_o[lv]:
-            c0, c1 = off_c[lv], off_c[lv + 1]
+            # the level's cells by offset into the concatenated arrays: slices here would
+            # count references atomically, contended between the threads
             k += _scan(
                 i, tx, ty, tell, bx, by, bl, xmin, ymin, gcx[lv], gcy[lv], gnx[lv], gny[lv],
-                px, py, radius_scale, tdel, bd, smax, cmax_all[c0:c1], cd_all[c0:c1],
-                start_all[off_s[lv] : off_s[lv + 1]], order_all, need_all[c0:c1],
-                min(gcx[lv], gcy[lv]), out, offset + k, cap - k,
+                px, py, radius_scale, tdel, bd, smax, cmax_all, cd_all, off_c[lv], start_all,
+                off_s[lv], order_all, need_all, min(gcx[lv], gcy[lv]), out, offset + k, cap - k,
             )  # fmt: skip
     return k
 
@@ -291,7 +300,9 @@ def _scan(
     smax,
     creach,
     celld,
+    c0,
     start_c,
+    s0,
     order,
     need,
     cell,
@@ -300,28 +311,32 @@ def _scan(
     cap,
 ):
     """Sources of target i on one level (``sx, sy, sell, sdel``: the sources'
-    positions, lengths and allowances in bin order) into ``out`` (see
-    :func:`_scan_levels`); returns how many there are."""
+    positions, lengths and allowances in bin order; the level's cells from offset ``c0``
+    of ``creach``, ``celld`` and ``need``, its bin starts from ``s0`` of ``start_c``)
+    into ``out`` (see :func:`_scan_levels`); returns how many there are."""
     xi, yi, li, di = tx[i], ty[i], tell[i], tdel[i]
     cx, cy = _cell_of(xi, yi, xmin, ymin, cellx, celly, ncx, ncy, px, py)
     perx, pery = px > 0.0, py > 0.0
-    rings = max(int(math.ceil((radius_scale * li + di + smax) / cell)), need[cy * ncx + cx], 1)
+    rings = max(int(math.ceil((radius_scale * li + di + smax) / cell)), need[c0 + cy * ncx + cx], 1)
     ax0, ax1 = _cell_range(cx, ncx, perx, rings)
     ay0, ay1 = _cell_range(cy, ncy, pery, rings)
     k = 0
     reach_i = radius_scale * li
+    ux = xi - (xmin + cx * cellx)  # the target's offset inside its cell
+    uy = yi - (ymin + cy * celly)
     for ay in range(ay0, ay1):
         cyy = ay % ncy if pery else ay
-        gy = _cell_gap(ay, cy, ncy, pery) * celly  # lower bound of the distance to the cell
+        gy = _cell_gap(ay, cy, ncy, pery, uy, celly)  # lower bound of the distance to the cell
         for ax in range(ax0, ax1):
             cxx = ax % ncx if perx else ax
-            c = cyy * ncx + cxx
-            gx = _cell_gap(ax, cx, ncx, perx) * cellx
+            c = c0 + cyy * ncx + cxx
+            gx = _cell_gap(ax, cx, ncx, perx, ux, cellx)
             # no source of this cell can pair: max(2 l_i, 2 l_j) + d_i + d_j bounded per cell
             bound = max(reach_i + celld[c], creach[c]) + di
             if gx * gx + gy * gy >= bound * bound:
                 continue
-            for m in range(start_c[c], start_c[c + 1]):
+            b = s0 + cyy * ncx + cxx
+            for m in range(start_c[b], start_c[b + 1]):
                 dx = min_image(xi - sx[m], px)
                 dy = min_image(yi - sy[m], py)
                 lim = radius_scale * max(li, sell[m]) + di + sdel[m]
