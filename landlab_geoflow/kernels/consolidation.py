@@ -124,6 +124,9 @@ def _laplacian(p, j, n, drained):
     return p[j - 1] - 2.0 * p[j] + p[j + 1]
 
 
+_CHUNK = 64  # columns per parallel chunk of the column solvers
+
+
 @njit(cache=True, parallel=True)
 def implicit_step(p, r, src_const, src_slope, drained, base_value, method):
     """Advance every column one implicit step in place.
@@ -151,44 +154,49 @@ def implicit_step(p, r, src_const, src_slope, drained, base_value, method):
     b2 = (1.0 - g) ** 2 / (g * (2.0 - g))
     c2 = (1.0 - g) / (2.0 - g)
     dz = 1.0 / (n - 1)
-    for i in prange(m):
-        lower = np.empty(n)
-        diag = np.empty(n)
-        upper = np.empty(n)
-        rhs = np.empty(n)
-        cp = np.empty(n)
-        x = np.empty(n)
-        col = p[i]
-        dr = drained[i]
-        if dr:  # the drained base holds its value from the start of the step
-            col[0] = base_value[i]
-        if method == 0:
-            _fill_matrix(r[i], dr, lower, diag, upper)
+    # columns in chunks, each with its own scratch: one allocation per chunk and no
+    # array views per column (their reference counts are atomic, contended between
+    # threads); every column is solved alone, so the chunks do not change the result
+    n_chunk = (m + _CHUNK - 1) // _CHUNK
+    for c in prange(n_chunk):
+        work = np.empty((7, n))
+        lower, diag, upper, rhs, cp, x, col = (work[0], work[1], work[2], work[3], work[4],
+                                               work[5], work[6])  # fmt: skip
+        for i in range(c * _CHUNK, min((c + 1) * _CHUNK, m)):
             for j in range(n):
-                rhs[j] = col[j] + src_const[i] + src_slope[i] * (1.0 - j * dz)
-        else:
-            k = 0.5 * g * r[i]  # trapezoidal stage to t + gamma dt
-            _fill_matrix(k, dr, lower, diag, upper)
-            for j in range(n):
-                rhs[j] = (
-                    col[j]
-                    + k * _laplacian(col, j, n, dr)
-                    + g * (src_const[i] + src_slope[i] * (1.0 - j * dz))
-                )
+                col[j] = p[i, j]
+            dr = drained[i]
+            if dr:  # the drained base holds its value from the start of the step
+                col[0] = base_value[i]
+            if method == 0:
+                _fill_matrix(r[i], dr, lower, diag, upper)
+                for j in range(n):
+                    rhs[j] = col[j] + src_const[i] + src_slope[i] * (1.0 - j * dz)
+            else:
+                k = 0.5 * g * r[i]  # trapezoidal stage to t + gamma dt
+                _fill_matrix(k, dr, lower, diag, upper)
+                for j in range(n):
+                    rhs[j] = (
+                        col[j]
+                        + k * _laplacian(col, j, n, dr)
+                        + g * (src_const[i] + src_slope[i] * (1.0 - j * dz))
+                    )
+                rhs[n - 1] = 0.0
+                if dr:
+                    rhs[0] = base_value[i]
+                thomas_solve(lower, diag, upper, rhs, cp, x)
+                for j in range(n):  # BDF2 stage: same matrix since c2 = gamma / 2
+                    rhs[j] = (
+                        a2 * x[j]
+                        - b2 * col[j]
+                        + c2 * (src_const[i] + src_slope[i] * (1.0 - j * dz))
+                    )
             rhs[n - 1] = 0.0
             if dr:
                 rhs[0] = base_value[i]
             thomas_solve(lower, diag, upper, rhs, cp, x)
-            for j in range(n):  # BDF2 stage: same matrix since c2 = gamma / 2
-                rhs[j] = (
-                    a2 * x[j] - b2 * col[j] + c2 * (src_const[i] + src_slope[i] * (1.0 - j * dz))
-                )
-        rhs[n - 1] = 0.0
-        if dr:
-            rhs[0] = base_value[i]
-        thomas_solve(lower, diag, upper, rhs, cp, x)
-        for j in range(n):
-            col[j] = x[j]
+            for j in range(n):
+                p[i, j] = x[j]
 
 
 @njit(cache=True)
