@@ -234,20 +234,22 @@ def test_mean_and_gradient():
     assert basal_gradient(p, np.array([2.0, 2.0]), np.array([False, False]))[0] == 0.0
 
 
-def test_many_columns_independent():
-    """Columns with different r and BCs in one call agree with one-at-a-time calls."""
-    n = 21
-    p = np.vstack([initial_profile(np.ones(1), np.ones(1), np.zeros(1), n)] * 3)
-    r = np.array([0.4, 2.0, 30.0])
-    dr = np.array([False, True, False])
-    base = np.array([0.0, -5.0, 0.0])
-    a = np.array([0.1, 0.0, -0.2])
-    b = np.array([0.0, 0.3, 0.1])
+@pytest.mark.parametrize("method", [0, 1])
+def test_many_columns_independent(method):
+    """Columns with different r and BCs in one call agree with one-at-a-time calls,
+    over more columns than one parallel chunk holds (and not a multiple of it)."""
+    n, k = 21, 67
+    p = np.vstack([initial_profile(np.ones(1), np.ones(1), np.zeros(1), n)] * (3 * k))
+    r = np.tile([0.4, 2.0, 30.0], k) * np.linspace(0.5, 2.0, 3 * k)
+    dr = np.tile([False, True, False], k)
+    base = np.tile([0.0, -5.0, 0.0], k)
+    a = np.tile([0.1, 0.0, -0.2], k)
+    b = np.tile([0.0, 0.3, 0.1], k)
     ref = p.copy()
-    implicit_step(p, r, a, b, dr, base, 1)
-    for i in range(3):
+    implicit_step(p, r, a, b, dr, base, method)
+    for i in range(3 * k):
         q = ref[i : i + 1].copy()
         implicit_step(q, r[i : i + 1], a[i : i + 1], b[i : i + 1], dr[i : i + 1],
-                      base[i : i + 1], 1)  # fmt: skip
+                      base[i : i + 1], method)  # fmt: skip
         np.testing.assert_array_equal(p[i], q[0])
     assert p[1, 0] == -5.0 and np.all(p[:, -1] == 0.0)

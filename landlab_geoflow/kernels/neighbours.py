@@ -1,7 +1,8 @@
 """Neighbour search with cell lists (linear in the number of particles), numba.
 
 Sources are binned into cells, on reach levels so that a few long smoothing
-lengths do not make every target scan many rings (:func:`build_pairs`); a pair
+lengths do not make every target scan many rings (:func:`build_pairs`); a target
+skips the cells whose rectangle lies beyond every pair reach of their sources; a pair
 list in compressed-row form (``start``, ``index``) is then built by one parallel
 scan per target into a scratch buffer (branch-free: every candidate is written,
 only pairs advance the count), rows longer than the buffer's ``_ROW_CAP`` being
