@@ -236,7 +236,8 @@ def build_pairs(
     for i in prange(nt):
         counts[i + 1] = _scan_levels(i, tx, ty, tell, xmin, ymin, px, py, radius_scale, tdel,
                                      smax, levels, cmax_all, cd_all, start_all, order_all,
-                                     need_all, bx, by, bl, bd, scratch, i * (cap + 1), cap)  # fmt: skip
+                                     need_all, bx, by, bl, bd, scratch, i * (cap + 1),
+                                     cap)  # fmt: skip
     for i in range(nt):
         counts[i + 1] += counts[i]
     index = np.empty(counts[nt], dtype=np.int32)
