@@ -4,10 +4,11 @@ A case (Popocatepetl at a given particle spacing, through its process components
 in this tree up to ``--end`` seconds; the first call of every kernel in its last simulated
 second is recorded with its inputs. Each tree then times every kernel on those same
 inputs (best of ``--repeat`` calls), in its own process, the trees taking turns for
-``--rounds`` rounds, so that the drift of a shared machine (20-40 % from hour to hour
-here) falls on both alike. ``--compare REV`` adds a git worktree of REV; a kernel whose
-signature differs there is reported, not timed. Outputs are compared between the trees:
-``same`` says whether every returned and in-place array is bit-identical.
+``--rounds`` rounds in alternate order, so that the drift of a shared machine (20-40 %
+from hour to hour here) falls on both alike. ``--compare REV`` adds a git worktree of
+REV; a kernel whose signature differs there is reported, not timed. Outputs are
+compared between the trees: ``same`` says whether every returned and in-place array is
+bit-identical (dtype, shape and bytes).
 
 Run (from the repository root, on an idle machine)::
 
@@ -25,6 +26,7 @@ import importlib
 import os
 import pickle
 import pkgutil
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -36,7 +38,6 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def record(spacing: float, end: float, path: str) -> None:
     """Run the case in this process and pickle ``{kernel: (args, kwargs)}`` to ``path``."""
-    import numpy as np
     from numba.core.registry import CPUDispatcher
 
     import landlab_geoflow
@@ -49,7 +50,7 @@ def record(spacing: float, end: float, path: str) -> None:
     def spy(name, f):
         def wrapped(*a, **k):
             if on[0] and name not in calls:
-                calls[name] = ([np.copy(v) if isinstance(v, np.ndarray) else v for v in a], k)
+                calls[name] = (_copied(a), _copied(k))
             return f(*a, **k)
 
         return wrapped
@@ -76,9 +77,37 @@ def record(spacing: float, end: float, path: str) -> None:
         pickle.dump(calls, fh)
 
 
+def _copied(v):
+    """A copy of the arrays in ``v`` (nested in tuples, lists and dicts), in C or F
+    order as given and read-only where given so (numba compiles per array type)."""
+    import numpy as np
+
+    if isinstance(v, np.ndarray):
+        c = np.array(v, copy=True, order="K")
+        c.flags.writeable = v.flags.writeable
+        return c
+    if isinstance(v, (tuple, list)):
+        return type(v)(_copied(x) for x in v)
+    if isinstance(v, dict):
+        return {k: _copied(x) for k, x in v.items()}
+    return v
+
+
+def _arrays(v):
+    """The arrays in ``v`` (nested as in :func:`_copied`), in order."""
+    import numpy as np
+
+    if isinstance(v, np.ndarray):
+        return [v]
+    if isinstance(v, (tuple, list)):
+        return [a for x in v for a in _arrays(x)]
+    if isinstance(v, dict):
+        return [a for x in v.values() for a in _arrays(x)]
+    return []
+
+
 def time_kernels(path: str, repeat: int, out: str) -> None:
     """Time every recorded kernel of this tree; pickle ``{kernel: (ms, outputs)}``."""
-    import numpy as np
 
     with open(path, "rb") as fh:
         calls = pickle.load(fh)
@@ -90,34 +119,35 @@ def time_kernels(path: str, repeat: int, out: str) -> None:
             res[name] = ("missing", None)
             continue
 
-        def fresh(args=args):  # kernels that work in place get fresh inputs every call
-            return [np.copy(v) if isinstance(v, np.ndarray) else v for v in args]
-
-        try:
-            a = fresh()
-            ret = f(*a, **kw)
+        try:  # kernels that work in place get fresh inputs every call
+            a, k = _copied(args), _copied(kw)
+            ret = f(*a, **k)
         except Exception as e:  # another signature in the other tree
             res[name] = (f"not run: {type(e).__name__}", None)
             continue
         best = float("inf")
         for _ in range(repeat):
-            a = fresh()
+            a, k = _copied(args), _copied(kw)
             t0 = time.perf_counter()
-            f(*a, **kw)
+            f(*a, **k)
             best = min(best, time.perf_counter() - t0)
-        res[name] = (1e3 * best, (ret, [v for v in a if isinstance(v, np.ndarray)]))
+        res[name] = (1e3 * best, (ret, _arrays((a, k))))
     with open(out, "wb") as fh:
         pickle.dump(res, fh)
 
 
 def _same(a, b) -> bool:
+    """Bit-identical: arrays of one dtype and shape with the same bytes (so -0.0 differs
+    from 0.0 and NaN payloads count), other values equal."""
     import numpy as np
 
     if isinstance(a, (tuple, list)):
         return (isinstance(b, (tuple, list)) and len(a) == len(b)
                 and all(_same(x, y) for x, y in zip(a, b, strict=True)))  # fmt: skip
     if isinstance(a, np.ndarray):
-        return isinstance(b, np.ndarray) and a.shape == b.shape and np.array_equal(a, b, True)
+        if not (isinstance(b, np.ndarray) and a.dtype == b.dtype and a.shape == b.shape):
+            return False
+        return np.ascontiguousarray(a).tobytes() == np.ascontiguousarray(b).tobytes()
     return a == b or (a != a and b != b)
 
 
@@ -140,19 +170,23 @@ def main(argv=None):
     print(f"machine: {os.cpu_count()} cores; started {time.strftime('%Y-%m-%d %H:%M')}; "
           f"Popocatepetl at {args.spacing:g} m, inputs of {args.end - 1:g}-{args.end:g} s",
           flush=True)  # fmt: skip
-    record(args.spacing, args.end, inputs)
     trees = [("new", ROOT)]
     old = None
-    if args.compare:
-        old = tmp / "old"
-        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(old),
-                        args.compare], check=True, capture_output=True)  # fmt: skip
-        trees.insert(0, ("old", old))
-    times = {label: {} for label, _ in trees}
-    outputs = {}
+    times, outputs = {"new": {}, "old": {}}, {}
     try:
+        record(args.spacing, args.end, inputs)
+        if args.compare:
+            old = tmp / "old"
+            cmd = ["git", "-C", str(ROOT), "worktree", "add", "--detach", str(old), args.compare]
+            git = subprocess.run(cmd, capture_output=True, text=True)
+            if git.returncode:
+                old = None
+                raise SystemExit(f"git worktree add {args.compare}: {git.stderr.strip()}")
+            trees.insert(0, ("old", old))
         for rnd in range(args.rounds):
-            for label, tree in trees:
+            # the trees take turns, in alternate order (old, new, new, old, ...), so that
+            # a steady drift of the machine falls on both alike
+            for label, tree in trees if rnd % 2 == 0 else trees[::-1]:
                 out = str(tmp / f"{label}_{rnd}.pkl")
                 cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", inputs,
                        str(args.repeat), out]  # fmt: skip
@@ -166,12 +200,16 @@ def main(argv=None):
                         outputs.setdefault(name, {})[label] = outs
     finally:
         if old is not None:
-            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(old)],
-                           capture_output=True)  # fmt: skip
+            git = subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force",
+                                  str(old)], capture_output=True, text=True)  # fmt: skip
+            if git.returncode:
+                print(f"note: the worktree {old} is left: {git.stderr.strip()}", file=sys.stderr)
+        shutil.rmtree(tmp, ignore_errors=True)
 
     def median(v):
         v = sorted(v)
-        return v[len(v) // 2]
+        h = len(v) // 2
+        return v[h] if len(v) % 2 else 0.5 * (v[h - 1] + v[h])
 
     rows = []
     for name in times["new"]:
@@ -179,14 +217,17 @@ def main(argv=None):
         row = [name.split(":")[-1], None, None, None, ""]
         if isinstance(new[0], float):
             row[2] = median(new)
+        else:
+            row[4] = f"new: {new[0]}"
         if old is not None:
             o = times["old"].get(name, ["missing"])
-            if isinstance(o[0], float) and row[2] is not None:
+            if isinstance(o[0], float):
                 row[1] = median(o)
+            else:
+                row[4] = f"old: {o[0]}"
+            if row[1] is not None and row[2] is not None:
                 row[3] = row[2] / row[1]
                 row[4] = "yes" if _same(outputs[name]["old"], outputs[name]["new"]) else "no"
-            else:
-                row[4] = str(o[0])
         rows.append(row)
     rows.sort(key=lambda r: -(r[2] or 0.0))
 

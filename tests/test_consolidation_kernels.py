@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from landlab_geoflow.kernels.consolidation import (
+    _CHUNK,
     basal_gradient,
     ftcs_step,
     ftcs_substeps,
@@ -237,8 +238,8 @@ def test_mean_and_gradient():
 @pytest.mark.parametrize("method", [0, 1])
 def test_many_columns_independent(method):
     """Columns with different r and BCs in one call agree with one-at-a-time calls,
-    over more columns than one parallel chunk holds (and not a multiple of it)."""
-    n, k = 21, 67
+    over more columns than three parallel chunks hold (and not a multiple of one)."""
+    n, k = 21, _CHUNK + 3
     p = np.vstack([initial_profile(np.ones(1), np.ones(1), np.zeros(1), n)] * (3 * k))
     r = np.tile([0.4, 2.0, 30.0], k) * np.linspace(0.5, 2.0, 3 * k)
     dr = np.tile([False, True, False], k)

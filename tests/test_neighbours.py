@@ -75,19 +75,19 @@ def test_cross_pairs_with_long_sources_and_targets_match_brute_force(periodic_x)
 
 @pytest.mark.parametrize("periodic", [False, True])
 def test_pairs_on_cell_edges_and_beyond_the_grid_match_brute_force(periodic):
-    """Lattice particles exactly on cell edges (seeded particles sit there) and, on a
-    bounded axis, particles beyond the cell grid (binned into its edge cells): the
+    """Lattice particles exactly on cell edges (seeded particles sit there), a few long
+    supports (the coarser reach levels) and, on bounded axes, particles beyond the cell
+    grid, two of them so far beyond it that their cell index would overflow: the
     per-cell distance bounds that skip cells must never skip a pair."""
     h = 0.5
     g = np.arange(0.0, 12.0, h)
     x, y = (a.ravel().copy() for a in np.meshgrid(g, g))
-    n = x.size
     # supports reach just past the lattice points two spacings away, and cells of that
-    # reach put a lattice point on every fourth cell edge: a bound that rounds up skips
-    # those pairs
-    ell = np.full(n, h * (1.0 + 1e-13))
+    # reach put lattice points on every cell edge in x (and on every other one in y on
+    # the bounded grid): a bound that rounds up skips those pairs
+    ell = np.full(x.size, h * (1.0 + 1e-13))
     ell[::7] = 0.9 * h  # shorter supports: pairs at max(l_i, l_j) only
-    d = np.zeros(n)
+    ell[::53] = 4.0 * h  # beyond three cells: the coarser levels
     rs = 2.0
     cell = 2.0 * h
     if periodic:
@@ -101,8 +101,13 @@ def test_pairs_on_cell_edges_and_beyond_the_grid_match_brute_force(periodic):
         x0, y0 = 2.0, 1.0  # points below x0 and y0 lie beyond the grid's first cells
         cx, cy = cell, 0.75 * cell  # cells need not be square
         ncx, ncy = int((8.0 - x0) // cx) + 1, int((9.0 - y0) // cy) + 1  # and above
+        x, y = np.append(x, [1e25, 1e25]), np.append(y, [5.0, 5.0])  # a pair far away
+        ell = np.append(ell, [h, h])
+    d = np.zeros(x.size)
     st, ix = build_pairs(x, y, ell, x, y, ell, x0, y0, cx, cy, ncx, ncy, px, py, rs, d, d)
     ref = _brute(x, y, ell, d, x, y, ell, d, px, py, rs)
-    rows = [set(ix[st[i] : st[i + 1]].tolist()) for i in range(n)]
+    rows = [set(ix[st[i] : st[i + 1]].tolist()) for i in range(x.size)]
     assert rows == ref
     assert all(len(r) == st[i + 1] - st[i] for i, r in enumerate(rows))
+    if not periodic:
+        assert rows[-1] == {x.size - 2, x.size - 1}

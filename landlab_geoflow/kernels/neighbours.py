@@ -36,6 +36,11 @@ def min_image(d, period):
 def _cell_of(xv, yv, xmin, ymin, cellx, celly, ncx, ncy, px, py):
     fx = (xv - xmin) / cellx
     fy = (yv - ymin) / celly
+    # far beyond a bounded axis: its edge cell (the floor must not overflow an int64)
+    if px <= 0.0 and fx == fx:
+        fx = min(max(fx, -1.0), float(ncx))
+    if py <= 0.0 and fy == fy:
+        fy = min(max(fy, -1.0), float(ncy))
     cx = int(math.floor(fx)) if fx == fx else 0
     cy = int(math.floor(fy)) if fy == fy else 0
     if px > 0.0:
@@ -77,13 +82,14 @@ def _bin(x, y, ell, d, xmin, ymin, cellx, celly, ncx, ncy, px, py):
 
 
 @njit(cache=True, inline="always")
-def _cell_gap(a, c, nc, periodic, u, cell):
-    """Lower bound of the distance along one axis from a target at offset ``u`` inside
-    its cell ``c`` to any source binned in cell ``a``.
+def _cell_gap(a, c, nc, periodic, u, cell, span):
+    """Lower bound of the distance along one axis from a target at offset ``u`` from
+    the start of its cell ``c`` to any source binned in cell ``a``.
 
     On a periodic axis: the whole cells between the two (minimum image). Otherwise the
     distance to the cell's slab, the edge cells open outwards (sources beyond the grid
-    are binned there), less 1e-9 of a cell so that rounding never skips a pair.
+    are binned there), less a margin that rounding cannot reach: 1e-9 of a cell plus
+    1e-12 of the coordinates' magnitude (``span``: |origin| + the grid's length).
     """
     if periodic:
         d = abs(a - c) % nc
@@ -91,7 +97,7 @@ def _cell_gap(a, c, nc, periodic, u, cell):
     k = a - c
     lo = k * cell - u if a > 0 else -math.inf  # target below the cell
     hi = u - (k + 1) * cell if a < nc - 1 else -math.inf  # target above it
-    return max(max(lo, hi) - 1e-9 * cell, 0.0)
+    return max(max(lo, hi) - 1e-9 * cell - 1e-12 * (span + abs(u)), 0.0)
 
 
 @njit(cache=True)
@@ -324,15 +330,17 @@ def _scan(
     ay0, ay1 = _cell_range(cy, ncy, pery, rings)
     k = 0
     reach_i = radius_scale * li
-    ux = xi - (xmin + cx * cellx)  # the target's offset inside its cell
+    ux = xi - (xmin + cx * cellx)  # the target's offset from its cell's start
     uy = yi - (ymin + cy * celly)
+    spx = abs(xmin) + ncx * cellx
+    spy = abs(ymin) + ncy * celly
     for ay in range(ay0, ay1):
         cyy = ay % ncy if pery else ay
-        gy = _cell_gap(ay, cy, ncy, pery, uy, celly)  # lower bound of the distance to the cell
+        gy = _cell_gap(ay, cy, ncy, pery, uy, celly, spy)  # lower bound of the distance
         for ax in range(ax0, ax1):
             cxx = ax % ncx if perx else ax
             c = c0 + cyy * ncx + cxx
-            gx = _cell_gap(ax, cx, ncx, perx, ux, cellx)
+            gx = _cell_gap(ax, cx, ncx, perx, ux, cellx, spx)
             # no source of this cell can pair: max(2 l_i, 2 l_j) + d_i + d_j bounded per cell
             bound = max(reach_i + celld[c], creach[c]) + di
             if gx * gx + gy * gy >= bound * bound:
