@@ -8,6 +8,15 @@ the split of the wall time: neighbour lists, SPH sums, forces, interaction, grid
 output, process components (Dewatering, PoreConsolidation, DrainageScreen) and the
 rest (Python overhead of the step, the driver, the time-step report).
 
+``block`` is the bound on what individual time steps could save: after each step every
+particle takes the level ``k_i = floor(log2(dt_i / min dt))`` (at most 10) of its own
+stable step ``dt_i`` (``flow.particle_time_steps()``) and would step ``2^-k_i`` times per
+global step; ``block`` is the sum of these over the run divided by the particle-steps
+taken. It is a lower bound on the work of power-of-two block steps: the levels are read
+each step (a real scheme holds a level over its block) and the synchronisation of
+neighbours at different levels costs nothing here. ``-`` for a tree without
+``particle_time_steps``.
+
 Each case runs in its own process, one at a time (two numba-parallel processes on
 the same cores slow each other far more than 2x). ``--compare REV`` also runs every
 case on a git worktree of REV (e.g. ``HEAD~3``), alternating old and new case by
@@ -76,6 +85,20 @@ SPLIT = ("neighbours", "summation", "forces", "interaction", "grid_output", "pro
 
 
 # ------------------------------------------------------------------ worker
+def _block_work(flow):
+    """``(sum_i 2^-k_i, particles)`` of the next step (see the module docstring), or None."""
+    if not hasattr(flow, "particle_time_steps"):
+        return None
+    import numpy as np
+
+    d = [v["dt"] for v in flow.particle_time_steps().values()]
+    if not d:
+        return None
+    dt = np.concatenate(d)
+    k = np.minimum(np.floor(np.log2(dt / dt.min())), 10.0)
+    return float(np.sum(2.0**-k)), dt.size
+
+
 def _limiter(flow):
     """The particle that sets the next time step: the flow's own report where it has
     one, else the older criterion ``cfl l / (sqrt(g_n h) + |V|)`` from its cache."""
@@ -212,7 +235,7 @@ def measure(name, spec, full, sets=()):
     _timed(flow, "_push_to_grid", acc, "grid_output")
     for p in procs:
         _timed(p, "run_one_step", acc, "processes")
-    dts, lim_min, nb_mean, nb_max = [], None, [], 0
+    dts, lim_min, nb_mean, nb_max, block = [], None, [], 0, [0.0, 0]
     state = dict(t=flow.elapsed_time)
 
     def on_step(t):
@@ -226,6 +249,10 @@ def measure(name, spec, full, sets=()):
         last["lim"] = _limiter(flow)
         m, mx = _neighbours(flow)
         nb_mean.append(m)
+        b = _block_work(flow)
+        if b is not None:
+            block[0] += b[0]
+            block[1] += b[1]
         nb_max = max(nb_max, mx)
         acc["report"] += time.perf_counter() - r0
 
@@ -287,6 +314,7 @@ def measure(name, spec, full, sets=()):
         neighbours_mean=float(np.mean(nb_mean)) if nb_mean else 0.0,
         neighbours_max=int(nb_max),
         split_s={k: float(split[k]) for k in SPLIT if k in split},
+        block_work=block[0] / block[1] if block[1] else None,
     )
     if spec["kind"] not in ("flat", "flume"):
         out["runout_m_or_extent"] = _extent(flow, built[2])
@@ -338,12 +366,17 @@ def fmt(r: dict, label: str) -> str:
             f"{r['steps']:>7d}{r['simulated_s']:>8.1f}{r['dt_mean']:>9.4f}{r['dt_min']:>9.4f}"
             f" {who:<14}{w:>8.1f}{r['particle_steps_per_s']:>10.3e}"
             f"{r['us_per_particle_step']:>8.2f}{r['neighbours_mean']:>6.1f}"
-            f"{r['neighbours_max']:>5d}  {split}")  # fmt: skip
+            f"{r['neighbours_max']:>5d}{_opt(r.get('block_work')):>7}  {split}")  # fmt: skip
+
+
+def _opt(v):
+    return "-" if v is None else f"{v:.3f}"
 
 
 HEADER = (f"{'tree':<6}{'case':<15}{'solid':>7}{'water':>7}{'steps':>7}{'sim s':>8}"
           f"{'dt mean':>9}{'dt min':>9} {'min set by':<14}{'wall s':>8}{'p-steps/s':>10}"
-          f"{'us/p-s':>8}{'nb':>6}{'nbmax':>5}  split % ({'/'.join(SPLIT)})")  # fmt: skip
+          f"{'us/p-s':>8}{'nb':>6}{'nbmax':>5}{'block':>7}"
+          f"  split % ({'/'.join(SPLIT)})")  # fmt: skip
 
 
 def main(argv=None):

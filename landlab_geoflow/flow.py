@@ -28,7 +28,7 @@ from .solver.neighbour_lists import NeighbourLists
 from .solver.parameters import SPATIAL, ClosureMode, FlowParameters, check_map
 from .solver.stage import Stage, StageEvaluator, closure_report
 from .solver.state import ReadOnlyParticles, TwoPhaseState
-from .solver.time_step import time_step_limiter
+from .solver.time_step import particle_time_steps, time_step_limiter
 from .solver.timings import Timings
 
 __all__ = ["SPHTwoPhaseFlow"]
@@ -663,6 +663,32 @@ class SPHTwoPhaseFlow(Component):
         ``max_time_step``, ``phase``, ``index``, ``id``, ``term``, ``smoothing_length``,
         ``wave_speed``, ``compression_speed``, ``speed``)."""
         return time_step_limiter(self._stage, self._state, self._params.cfl, self._grid.dx)
+
+    def particle_time_steps(self) -> dict:
+        """Every particle's stable step ``dt_i`` (s, before ``max_time_step``) and its
+        terms, by phase: ``{"solid": {...}, "water": {...}}`` with the arrays ``dt``,
+        ``dt_sph``, ``dt_bed``, ``wave_speed`` and ``speed`` of
+        :func:`landlab_geoflow.solver.time_step.particle_time_steps` (a phase without
+        particles is left out). :meth:`calc_time_step` is the smallest ``dt``.
+
+        Examples
+        --------
+        >>> from landlab import RasterModelGrid
+        >>> grid = RasterModelGrid((8, 12))
+        >>> _ = grid.add_zeros("topographic__elevation", at="node")
+        >>> hs = grid.add_zeros("debris_flow__release_solid_thickness", at="node")
+        >>> hs[(grid.x_of_node > 2) & (grid.x_of_node < 7)] = 1.0
+        >>> flow = SPHTwoPhaseFlow(grid)
+        >>> d = flow.particle_time_steps()
+        >>> sorted(d), d["solid"]["dt"].size
+        (['solid'], 32)
+        >>> round(float(d["solid"]["dt"].min()), 4), round(flow.calc_time_step(), 4)
+        (0.1154, 0.1154)
+        """
+        if self._stale:
+            self._refresh_stage()
+        d = particle_time_steps(self._stage, self._state, self._params.cfl, self._grid.dx)
+        return {("solid" if k == "s" else "water"): v for k, v in d.items()}
 
     def __getstate__(self):
         state = self.__dict__.copy()

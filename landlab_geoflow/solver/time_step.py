@@ -31,7 +31,31 @@ import math
 
 import numpy as np
 
-__all__ = ["time_step_limiter"]
+__all__ = ["particle_time_steps", "time_step_limiter"]
+
+
+def particle_time_steps(stage, state, cfl, dx) -> dict:
+    """Every particle's ``dt_i`` and its two terms (see the module docstring).
+
+    Returns
+    -------
+    dict
+        Per phase key (``"s"``, ``"w"``; a phase without particles is left out) a dict of
+        arrays, one value per particle: ``dt`` (the smaller term), ``dt_sph``,
+        ``dt_bed``, ``wave_speed`` and ``speed`` (along the bed, m/s).
+    """
+    out = {}
+    for key, p in (("s", state.s), ("w", state.w)):
+        c = stage.phase(key) if p.size else None
+        if c is None:
+            continue
+        speed = np.sqrt(p.vx**2 + p.vy**2) * c.sf
+        wave = np.sqrt(np.maximum(c.g_n * c.h, 0.0))
+        dt_sph = cfl * c.ell / (wave + c.umax + 1e-12)
+        dt_bed = cfl * dx / (speed + 1e-12)
+        out[key] = dict(dt=np.minimum(dt_sph, dt_bed), dt_sph=dt_sph, dt_bed=dt_bed,
+                        wave_speed=wave, speed=speed)  # fmt: skip
+    return out
 
 
 def time_step_limiter(stage, state, cfl, dx) -> dict:
@@ -48,26 +72,20 @@ def time_step_limiter(stage, state, cfl, dx) -> dict:
     """
     best = dict(dt=math.inf, phase=None, index=-1, id=-1, term=None, smoothing_length=0.0,
                 wave_speed=0.0, compression_speed=0.0, speed=0.0)  # fmt: skip
-    for key, p, ids in (("s", state.s, state.sid), ("w", state.w, state.wid)):
-        c = stage.phase(key) if p.size else None
-        if c is None:
-            continue
-        speed = np.sqrt(p.vx**2 + p.vy**2) * c.sf
-        wave = np.sqrt(np.maximum(c.g_n * c.h, 0.0))
-        dt_sph = cfl * c.ell / (wave + c.umax + 1e-12)
-        dt_bed = cfl * dx / (speed + 1e-12)
-        dt_i = np.minimum(dt_sph, dt_bed)
-        i = int(np.argmin(dt_i))
-        if dt_i[i] < best["dt"]:
+    ids = {"s": state.sid, "w": state.wid}
+    for key, d in particle_time_steps(stage, state, cfl, dx).items():
+        c = stage.phase(key)
+        i = int(np.argmin(d["dt"]))
+        if d["dt"][i] < best["dt"]:
             best = dict(
-                dt=float(dt_i[i]),
+                dt=float(d["dt"][i]),
                 phase="solid" if key == "s" else "water",
                 index=i,
-                id=int(ids[i]),
-                term="sph" if dt_sph[i] <= dt_bed[i] else "terrain",
+                id=int(ids[key][i]),
+                term="sph" if d["dt_sph"][i] <= d["dt_bed"][i] else "terrain",
                 smoothing_length=float(c.ell[i]),
-                wave_speed=float(wave[i]),
+                wave_speed=float(d["wave_speed"][i]),
                 compression_speed=float(c.umax[i]),
-                speed=float(speed[i]),
+                speed=float(d["speed"][i]),
             )
     return best
