@@ -9,13 +9,14 @@ output, process components (Dewatering, PoreConsolidation, DrainageScreen) and t
 rest (Python overhead of the step, the driver, the time-step report).
 
 ``block`` is the bound on what individual time steps could save: after each step every
-particle takes the level ``k_i = floor(log2(dt_i / min dt))`` (at most 10) of its own
-stable step ``dt_i`` (``flow.particle_time_steps()``) and would step ``2^-k_i`` times per
-global step; ``block`` is the sum of these over the run divided by the particle-steps
-taken. It is a lower bound on the work of power-of-two block steps: the levels are read
-each step (a real scheme holds a level over its block) and the synchronisation of
-neighbours at different levels costs nothing here. ``-`` for a tree without
-``particle_time_steps``.
+particle takes the level ``k_i = floor(log2(dt_i / dt))`` (at most 10) of its own stable
+step ``dt_i`` (``flow.particle_time_steps()``, capped at ``max_time_step``; ``dt`` the
+smallest of them, the next step) and would step ``2^-k_i`` times per global step;
+``block`` is the sum of these over the run divided by the particles summed over the same
+samples (each sample describes the step that follows it). It is a lower bound on the
+work of power-of-two block steps: the levels are read each step (a real scheme holds a
+level over its block) and the synchronisation of neighbours at different levels costs
+nothing here. ``-`` for a tree without ``particle_time_steps``.
 
 Each case runs in its own process, one at a time (two numba-parallel processes on
 the same cores slow each other far more than 2x). ``--compare REV`` also runs every
@@ -94,7 +95,7 @@ def _block_work(flow):
     d = [v["dt"] for v in flow.particle_time_steps().values()]
     if not d:
         return None
-    dt = np.concatenate(d)
+    dt = np.minimum(np.concatenate(d), flow.parameters.max_time_step)
     k = np.minimum(np.floor(np.log2(dt / dt.min())), 10.0)
     return float(np.sum(2.0**-k)), dt.size
 

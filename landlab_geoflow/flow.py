@@ -653,8 +653,6 @@ class SPHTwoPhaseFlow(Component):
         absolute speed does not enter the SPH term: a translating column needs no
         shorter step, only its neighbours' approach does.
         """
-        if self._stale:
-            self._refresh_stage()
         return min(self._params.max_time_step, self.time_step_limiter()["dt"])
 
     def time_step_limiter(self) -> dict:
@@ -662,14 +660,24 @@ class SPHTwoPhaseFlow(Component):
         :func:`landlab_geoflow.solver.time_step.time_step_limiter` (``dt`` before
         ``max_time_step``, ``phase``, ``index``, ``id``, ``term``, ``smoothing_length``,
         ``wave_speed``, ``compression_speed``, ``speed``)."""
+        if self._stale:
+            self._refresh_stage()
         return time_step_limiter(self._stage, self._state, self._params.cfl, self._grid.dx)
 
     def particle_time_steps(self) -> dict:
-        """Every particle's stable step ``dt_i`` (s, before ``max_time_step``) and its
-        terms, by phase: ``{"solid": {...}, "water": {...}}`` with the arrays ``dt``,
-        ``dt_sph``, ``dt_bed``, ``wave_speed`` and ``speed`` of
-        :func:`landlab_geoflow.solver.time_step.particle_time_steps` (a phase without
-        particles is left out). :meth:`calc_time_step` is the smallest ``dt``.
+        """Every particle's stable step and the terms that make it.
+
+        :meth:`calc_time_step` is the smallest ``dt`` of all, capped at
+        ``max_time_step``; the terms are those of
+        :func:`landlab_geoflow.solver.time_step.particle_time_steps`.
+
+        Returns
+        -------
+        dict
+            ``{"solid": {...}, "water": {...}}`` (a phase without particles is left
+            out), each with one value per particle: ``dt`` (s, before
+            ``max_time_step``), ``dt_sph`` (wave speed plus compression),
+            ``dt_terrain`` (bed cells per step), ``wave_speed`` and ``speed`` (m/s).
 
         Examples
         --------

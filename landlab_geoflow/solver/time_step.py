@@ -41,8 +41,9 @@ def particle_time_steps(stage, state, cfl, dx) -> dict:
     -------
     dict
         Per phase key (``"s"``, ``"w"``; a phase without particles is left out) a dict of
-        arrays, one value per particle: ``dt`` (the smaller term), ``dt_sph``,
-        ``dt_bed``, ``wave_speed`` and ``speed`` (along the bed, m/s).
+        arrays, one value per particle: ``dt`` (the smaller term), ``dt_sph`` (wave speed
+        plus compression), ``dt_terrain`` (bed cells per step), ``wave_speed`` and
+        ``speed`` (along the bed, m/s).
     """
     out = {}
     for key, p in (("s", state.s), ("w", state.w)):
@@ -52,8 +53,8 @@ def particle_time_steps(stage, state, cfl, dx) -> dict:
         speed = np.sqrt(p.vx**2 + p.vy**2) * c.sf
         wave = np.sqrt(np.maximum(c.g_n * c.h, 0.0))
         dt_sph = cfl * c.ell / (wave + c.umax + 1e-12)
-        dt_bed = cfl * dx / (speed + 1e-12)
-        out[key] = dict(dt=np.minimum(dt_sph, dt_bed), dt_sph=dt_sph, dt_bed=dt_bed,
+        dt_ter = cfl * dx / (speed + 1e-12)
+        out[key] = dict(dt=np.minimum(dt_sph, dt_ter), dt_sph=dt_sph, dt_terrain=dt_ter,
                         wave_speed=wave, speed=speed)  # fmt: skip
     return out
 
@@ -82,7 +83,7 @@ def time_step_limiter(stage, state, cfl, dx) -> dict:
                 phase="solid" if key == "s" else "water",
                 index=i,
                 id=int(ids[key][i]),
-                term="sph" if d["dt_sph"][i] <= d["dt_bed"][i] else "terrain",
+                term="sph" if d["dt_sph"][i] <= d["dt_terrain"][i] else "terrain",
                 smoothing_length=float(c.ell[i]),
                 wave_speed=float(d["wave_speed"][i]),
                 compression_speed=float(c.umax[i]),
