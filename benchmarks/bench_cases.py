@@ -18,6 +18,10 @@ work of power-of-two block steps: the levels are read each step (a real scheme h
 level over its block) and the synchronisation of neighbours at different levels costs
 nothing here. ``-`` for a tree without ``particle_time_steps``.
 
+``lists`` is the number of pair-list builds per step. Velocity Verlet builds the lists
+once per step; a second build in a step means that a smoothing length grew past the
+lists' bound (docs/flow.md, Neighbour search) and the heights were computed twice.
+
 Each case runs in its own process, one at a time (two numba-parallel processes on
 the same cores slow each other far more than 2x). ``--compare REV`` also runs every
 case on a git worktree of REV (e.g. ``HEAD~3``), alternating old and new case by
@@ -140,11 +144,15 @@ def _neighbours(flow):
 
 
 def _timed(obj, name, acc, key):
-    """Wrap ``obj.name`` so that its wall time adds to ``acc[key]``."""
+    """Wrap ``obj.name`` so that its wall time adds to ``acc[key]`` and its calls to
+    ``acc[key + "_calls"]``."""
     fn = getattr(obj, name)
+    acc.setdefault(key, 0.0)
+    acc.setdefault(key + "_calls", 0)
 
     def wrapper(*a, **k):
         t0 = time.perf_counter()
+        acc[key + "_calls"] += 1
         try:
             return fn(*a, **k)
         finally:
@@ -236,6 +244,9 @@ def measure(name, spec, full, sets=()):
     _timed(flow, "_push_to_grid", acc, "grid_output")
     for p in procs:
         _timed(p, "run_one_step", acc, "processes")
+    lists = getattr(getattr(flow, "_evaluator", None), "lists", None)
+    if hasattr(lists, "build"):  # this tree: count the pair-list builds
+        _timed(lists, "build", acc, "list_builds")
     dts, lim_min, nb_mean, nb_max, block = [], None, [], 0, [0.0, 0]
     state = dict(t=flow.elapsed_time)
 
@@ -265,6 +276,8 @@ def measure(name, spec, full, sets=()):
         state["t"] = flow.elapsed_time
         t0 = dict(flow.timings)
         acc.update(grid_output=0.0)
+        if "list_builds_calls" in acc:
+            acc["list_builds_calls"] = 0
         ps0 = flow.particle_steps
         wall0 = time.perf_counter()
         for _ in range(spec["steps"]):
@@ -316,6 +329,9 @@ def measure(name, spec, full, sets=()):
         neighbours_max=int(nb_max),
         split_s={k: float(split[k]) for k in SPLIT if k in split},
         block_work=block[0] / block[1] if block[1] else None,
+        list_builds_per_step=acc["list_builds_calls"] / steps
+        if "list_builds_calls" in acc and steps
+        else None,
     )
     if spec["kind"] not in ("flat", "flume"):
         out["runout_m_or_extent"] = _extent(flow, built[2])
@@ -367,16 +383,17 @@ def fmt(r: dict, label: str) -> str:
             f"{r['steps']:>7d}{r['simulated_s']:>8.1f}{r['dt_mean']:>9.4f}{r['dt_min']:>9.4f}"
             f" {who:<14}{w:>8.1f}{r['particle_steps_per_s']:>10.3e}"
             f"{r['us_per_particle_step']:>8.2f}{r['neighbours_mean']:>6.1f}"
-            f"{r['neighbours_max']:>5d}{_opt(r.get('block_work')):>7}  {split}")  # fmt: skip
+            f"{r['neighbours_max']:>5d}{_opt(r.get('block_work')):>7}"
+            f"{_opt(r.get('list_builds_per_step'), 2):>6}  {split}")  # fmt: skip
 
 
-def _opt(v):
-    return "-" if v is None else f"{v:.3f}"
+def _opt(v, digits=3):
+    return "-" if v is None else f"{v:.{digits}f}"
 
 
 HEADER = (f"{'tree':<6}{'case':<15}{'solid':>7}{'water':>7}{'steps':>7}{'sim s':>8}"
           f"{'dt mean':>9}{'dt min':>9} {'min set by':<14}{'wall s':>8}{'p-steps/s':>10}"
-          f"{'us/p-s':>8}{'nb':>6}{'nbmax':>5}{'block':>7}"
+          f"{'us/p-s':>8}{'nb':>6}{'nbmax':>5}{'block':>7}{'lists':>6}"
           f"  split % ({'/'.join(SPLIT)})")  # fmt: skip
 
 
