@@ -18,9 +18,10 @@ work of power-of-two block steps: the levels are read each step (a real scheme h
 level over its block) and the synchronisation of neighbours at different levels costs
 nothing here. ``-`` for a tree without ``particle_time_steps``.
 
-``lists`` is the number of pair-list builds per step. Velocity Verlet builds the lists
-once per step; a second build in a step means that a smoothing length grew past the
-lists' bound (docs/flow.md, Neighbour search) and the heights were computed twice.
+``regrow`` is the share of the steps that build their pair lists a second time because a
+smoothing length grew past the lists' bound (docs/flow.md, Neighbour search), and so
+compute the heights twice. (The other builds: one per step for velocity Verlet, and one
+more after each re-sort of the particles, every 50 steps, or after particles leave.)
 
 Each case runs in its own process, one at a time (two numba-parallel processes on
 the same cores slow each other far more than 2x). ``--compare REV`` also runs every
@@ -104,6 +105,26 @@ def _block_work(flow):
     return float(np.sum(2.0**-k)), dt.size
 
 
+def _count_regrowth(flow):
+    """A counter (a one-item list) of the pair-list builds that widen the skins: a
+    smoothing length grew past the lists' bound and the step built them again; None for
+    a tree whose lists take no ``skins``."""
+    import inspect
+
+    lists = getattr(getattr(flow, "_evaluator", None), "lists", None)
+    if lists is None or "skins" not in inspect.signature(lists.build).parameters:
+        return None
+    fn, count = lists.build, [0]
+
+    def build(*a, **k):
+        if len(a) > 8 or k.get("skins") is not None:
+            count[0] += 1
+        return fn(*a, **k)
+
+    lists.build = build
+    return count
+
+
 def _limiter(flow):
     """The particle that sets the next time step: the flow's own report where it has
     one, else the older criterion ``cfl l / (sqrt(g_n h) + |V|)`` from its cache."""
@@ -144,15 +165,11 @@ def _neighbours(flow):
 
 
 def _timed(obj, name, acc, key):
-    """Wrap ``obj.name`` so that its wall time adds to ``acc[key]`` and its calls to
-    ``acc[key + "_calls"]``."""
+    """Wrap ``obj.name`` so that its wall time adds to ``acc[key]``."""
     fn = getattr(obj, name)
-    acc.setdefault(key, 0.0)
-    acc.setdefault(key + "_calls", 0)
 
     def wrapper(*a, **k):
         t0 = time.perf_counter()
-        acc[key + "_calls"] += 1
         try:
             return fn(*a, **k)
         finally:
@@ -244,13 +261,13 @@ def measure(name, spec, full, sets=()):
     _timed(flow, "_push_to_grid", acc, "grid_output")
     for p in procs:
         _timed(p, "run_one_step", acc, "processes")
-    lists = getattr(getattr(flow, "_evaluator", None), "lists", None)
-    if hasattr(lists, "build"):  # this tree: count the pair-list builds
-        _timed(lists, "build", acc, "list_builds")
+    regrown = _count_regrowth(flow)
     dts, lim_min, nb_mean, nb_max, block = [], None, [], 0, [0.0, 0]
     state = dict(t=flow.elapsed_time)
 
     def on_step(t):
+        if getattr(flow, "_stale", False):  # the next step's refresh, kept in the wall
+            flow._refresh_stage()
         r0 = time.perf_counter()
         nonlocal lim_min, nb_max
         dt = t - state["t"]
@@ -276,8 +293,8 @@ def measure(name, spec, full, sets=()):
         state["t"] = flow.elapsed_time
         t0 = dict(flow.timings)
         acc.update(grid_output=0.0)
-        if "list_builds_calls" in acc:
-            acc["list_builds_calls"] = 0
+        if regrown is not None:
+            regrown[0] = 0
         ps0 = flow.particle_steps
         wall0 = time.perf_counter()
         for _ in range(spec["steps"]):
@@ -329,9 +346,7 @@ def measure(name, spec, full, sets=()):
         neighbours_max=int(nb_max),
         split_s={k: float(split[k]) for k in SPLIT if k in split},
         block_work=block[0] / block[1] if block[1] else None,
-        list_builds_per_step=acc["list_builds_calls"] / steps
-        if "list_builds_calls" in acc and steps
-        else None,
+        regrowth_per_step=regrown[0] / steps if regrown is not None and steps else None,
     )
     if spec["kind"] not in ("flat", "flume"):
         out["runout_m_or_extent"] = _extent(flow, built[2])
@@ -384,7 +399,7 @@ def fmt(r: dict, label: str) -> str:
             f" {who:<14}{w:>8.1f}{r['particle_steps_per_s']:>10.3e}"
             f"{r['us_per_particle_step']:>8.2f}{r['neighbours_mean']:>6.1f}"
             f"{r['neighbours_max']:>5d}{_opt(r.get('block_work')):>7}"
-            f"{_opt(r.get('list_builds_per_step'), 2):>6}  {split}")  # fmt: skip
+            f"{_opt(r.get('regrowth_per_step'), 3):>7}  {split}")  # fmt: skip
 
 
 def _opt(v, digits=3):
@@ -393,7 +408,7 @@ def _opt(v, digits=3):
 
 HEADER = (f"{'tree':<6}{'case':<15}{'solid':>7}{'water':>7}{'steps':>7}{'sim s':>8}"
           f"{'dt mean':>9}{'dt min':>9} {'min set by':<14}{'wall s':>8}{'p-steps/s':>10}"
-          f"{'us/p-s':>8}{'nb':>6}{'nbmax':>5}{'block':>7}{'lists':>6}"
+          f"{'us/p-s':>8}{'nb':>6}{'nbmax':>5}{'block':>7}{'regrow':>7}"
           f"  split % ({'/'.join(SPLIT)})")  # fmt: skip
 
 
